@@ -56,6 +56,28 @@ Zero consider variances give back the plain 15-state filter.
 
 Closed loop (after every update): ``lat -= dr_N/(M+h)``, ``lon -= dr_E/((N+h) cos lat)``,
 ``h += dr_D``, ``v -= dv``, ``q_nb <- q(psi) * q_nb``, ``b^ += db``; then ``dx = 0``.
+
+Reset of the heading frame (:func:`reset_frame`, after every correction): a car's heading
+error is unobservable as a whole, and the velocity and position errors it causes are a
+rotation of the true ones, ``dv = [v x] psi`` to first order, about the current estimate
+``v^``. When a correction moves the estimate by ``d_v`` (``d_r``), those rotation terms
+move with it: ``dv <- dv + (d_v x e_D) psi_D``, ``dr <- dr + (d_r x e_D) psi_D``, i.e.
+``P <- G P G^T`` with the reset Jacobian G. This is the invariant (rotation-consistent)
+error of Barrau and Bonnabel's invariant EKF, applied to the heading: without it, each
+small correction leaves P with the rotation structure of an estimate the filter no longer
+holds, and the filter gains heading information that does not exist. Measured on a
+model-matched synthetic drive that stops in every corner (tests/test_aids.py, 12 seeds):
+NEES means 6.7 / 5.4 / 5.9 (position, velocity, attitude; 3 expected) without the reset,
+3.9 / 3.1 / 3.1 with it. The tilt columns are left alone:
+tilt is observable through gravity, and at a ZUPT after an unaided leg (metres per second
+of velocity correction) the first-order reset of the tilt columns is far off (measured:
+tilt NEES 20-100).
+
+Lever arms (NHC, odometer): ``omega x l`` uses the rate at the state's time, the point
+sample itself, or for interval means ``1.5 w_k - 0.5 w_(k-1)``. The gyro scale-factor and
+misalignment errors this term carries are left out of the consider columns: tried, they
+biased the heading of the corner-stop test in tests/test_aids.py by about 2 sigma, every
+seed the same way (not understood yet).
 """
 
 from __future__ import annotations
@@ -92,6 +114,7 @@ from ins.measurements import (
     zaru_model,
 )  # fmt: skip
 from ins.strapdown import (
+    KIND_POINT,
     KINDS,
     VERTICAL_MODES,
     gravity_jit,
@@ -571,6 +594,7 @@ def schmidt_update(dx, P, pxc, pcc, y, H, hc, R, S_out, keep):
 def _update_c(P, pxc, pcc, x, bias, dx, y, H, hc, R, S, gate, vertical, P_save, pxc_save, keep):
     """One gated Schmidt update (:func:`schmidt_update`) and closed-loop correction; NIS."""
     m = y.shape[0]
+    dmove = np.empty(6)
     P_save[:, :] = P
     pxc_save[:, :] = pxc
     dx[:] = 0.0
@@ -580,8 +604,37 @@ def _update_c(P, pxc, pcc, x, bias, dx, y, H, hc, R, S, gate, vertical, P_save, 
         pxc[:, :] = pxc_save
         dx[:] = 0.0
         return -1.0 if nis < 0.0 else -nis
+    for i in range(6):
+        dmove[i] = -dx[i]
+    if vertical == 2:
+        dmove[2] = dmove[5] = 0.0
     correct(x, bias, dx, vertical)
+    reset_frame(P, pxc, dmove)
     return nis
+
+
+@numba.njit(cache=True)
+def reset_frame(P, pxc, dmove):
+    """Heading-frame reset after a correction that moved the estimate by ``dmove`` (6,).
+
+    ``dmove`` = (position change NED m, velocity change NED m/s). ``P <- G P G^T``,
+    ``pxc <- G pxc`` with ``G = I + E``: E holds ``d_r x e_D`` in rows dr and
+    ``d_v x e_D`` in rows dv, column psi_D (module docstring).
+    """
+    n = P.shape[0]
+    nc = pxc.shape[1]
+    yaw = PSI + 2
+    for row in (DR, DV):
+        m0, m1 = dmove[row + 1], -dmove[row]  # d x e_D = (d_E, -d_N, 0)
+        for c in range(n):  # A = G P: rows of the block
+            P[row, c] += m0 * P[yaw, c]
+            P[row + 1, c] += m1 * P[yaw, c]
+        for r in range(n):  # A G^T: columns of the block
+            P[r, row] += m0 * P[r, yaw]
+            P[r, row + 1] += m1 * P[r, yaw]
+        for c in range(nc):
+            pxc[row, c] += m0 * pxc[yaw, c]
+            pxc[row + 1, c] += m1 * pxc[yaw, c]
 
 
 @numba.njit(cache=True)
@@ -609,7 +662,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     nhc_slip, gyro_sigma,
     odo_flag, odo_z, odo_sigma, odo_lever, odo_mean, odo_scale, gnss_flag, gnss_lla, gnss_sigma,
     gnss_lever,
-    mark_flag, mark_lla, mark_sigma, mark_lever, gate,
+    mark_flag, mark_lla, mark_sigma, mark_lever, gate, lever_mem,
     out_x, out_bias, out_sig, out_P, log_k, log_type, log_y, log_s, log_nis,
 ):  # fmt: skip
     """Run the closed-loop error-state filter over a block of samples, in place.
@@ -655,8 +708,22 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     s1 = np.empty(1)
     n_log = 0
     fwd_prev = np.nan  # forward speed at the odometer point after the previous sample
+    # Lever-arm terms omega x l need the rate at the state's time: a point sample is that
+    # rate; an interval mean is the rate half a sample earlier, so extrapolate it to the
+    # interval's end, w(t_k) = 1.5 w_k - 0.5 w_(k-1) (its white noise grows by sqrt(2.5)).
+    wlev = np.empty(3)
+    lever_sigma = gyro_sigma.copy()
+    if kind != KIND_POINT:
+        lever_sigma *= math.sqrt(2.5)
     for k in range(t.shape[0]):
         dt = t[k] - t_prev
+        for i in range(3):
+            if kind == KIND_POINT or lever_mem[3] == 0.0:
+                wlev[i] = gyro[k, i]
+            else:
+                wlev[i] = 1.5 * gyro[k, i] - 0.5 * lever_mem[i]
+            lever_mem[i] = gyro[k, i]
+        lever_mem[3] = 1.0
         for i in range(3):
             w[i] = gyro[k, i] - bias[3 + i]
             f[i] = accel[k, i] - bias[i]
@@ -704,9 +771,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             )
             z2[1] = nhc_z[k, 1]
             body_velocity_model(
-                x, C, bias, gyro[k], nhc_lever, rows_nhc, z2, nhc_sigma, y2, H2, R2
+                x, C, bias, wlev, nhc_lever, rows_nhc, z2, nhc_sigma, y2, H2, R2
             )
-            add_lever_gyro_noise(R2, rows_nhc, nhc_lever, gyro_sigma)
+            add_lever_gyro_noise(R2, rows_nhc, nhc_lever, lever_sigma)
             nis = _update_c(
                 P, pxc, pcc, x, bias, dx, y2, H2, hc2, R2, S2, gate, vertical, P_save, pxc_save,
                 keep_all,
@@ -716,8 +783,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         if odo_flag[k]:
             z1[0] = odo_z[k]
             s1[0] = odo_sigma[k]
-            body_velocity_model(x, C, bias, gyro[k], odo_lever, rows_odo, z1, s1, y1, H1, R1)
-            add_lever_gyro_noise(R1, rows_odo, odo_lever, gyro_sigma)
+            body_velocity_model(x, C, bias, wlev, odo_lever, rows_odo, z1, s1, y1, H1, R1)
+            add_lever_gyro_noise(R1, rows_odo, odo_lever, lever_sigma)
             if odo_mean[0] > 0.0 and not math.isnan(fwd_prev):
                 # The speed is the interval mean: predict it by the mean of the end speeds.
                 y1[0] = 0.5 * (y1[0] + z1[0] + fwd_prev) - z1[0]
@@ -746,7 +813,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             n_log = _log(k, MARK, y3, S3, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
         if odo_mean[0] > 0.0:
             dcm_jit(x, C)
-            w1, w2 = gyro[k, 1] - bias[4], gyro[k, 2] - bias[5]
+            w1, w2 = wlev[1] - bias[4], wlev[2] - bias[5]
             fwd_prev = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
             fwd_prev += w1 * odo_lever[2] - w2 * odo_lever[1]
         out_x[k, :] = x
@@ -939,6 +1006,8 @@ class ErrorStateFilter:
         self.pxc = np.zeros((N_STATES, N_CONSIDER))
         self.t = float(t0)
         self.n_seen = 0
+        #: previous raw gyro sample (3) and a flag, for the lever-arm rate (filter_loop)
+        self.lever_mem = np.zeros(4)
 
     def run(
         self,
@@ -976,7 +1045,8 @@ class ErrorStateFilter:
             self.x, self.mem, self.bias, self.P, self.pxc, pcc, self.t, t, gyro, accel,
             self.kind, self.vertical,
             self.h_ref, self.k1, self.k2, nz.q_a, nz.q_g, nz.q_ba, nz.tau_g, nz.var_bg,
-            self.hold_var, *schedule.arrays(), out_x, out_b, out_s, out_P, lk, lt, ly, ls, ln,
+            self.hold_var, *schedule.arrays(), self.lever_mem,
+            out_x, out_b, out_s, out_P, lk, lt, ly, ls, ln,
         )  # fmt: skip
         if n:
             self.t = float(t[-1])

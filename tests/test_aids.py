@@ -60,31 +60,43 @@ def _profile(t):
     return u, du, r
 
 
-def _true_samples(n):
-    """Interval-mean true IMU samples (n, 3) of the designed drive (Gauss-Legendre, 4 nodes)."""
-    nodes, weights = np.polynomial.legendre.leggauss(4)
-    tf = np.linspace(0.0, n * DT, 40 * n + 1)  # yaw by fine trapezoid quadrature of r
-    _, _, rf = _profile(tf)
-    yawf = YAW0 + np.r_[0.0, np.cumsum(0.5 * (rf[1:] + rf[:-1]) * np.diff(tf))]
-    gyro = np.zeros((n, 3))
-    accel = np.zeros((n, 3))
+def _yaw_table(t_end, profile):
+    """Fine grid (tf, yaw) of the drive's yaw by trapezoid quadrature of its yaw rate."""
+    tf = np.linspace(0.0, t_end, int(800 * t_end) + 1)
+    _, _, rf = profile(tf)
+    return tf, YAW0 + np.r_[0.0, np.cumsum(0.5 * (rf[1:] + rf[:-1]) * np.diff(tf))]
+
+
+def _true_rates(tk, profile, table):
+    """Instantaneous true gyro and accelerometer readings (m, 3) at times ``tk`` (m,)."""
     wie = earth.omega_ie_n(LAT)
     g = earth.gravity_n(LAT, ALT)
     m_, n_ = earth.radii(LAT)
+    u, du, r = profile(tk)
+    yaw = np.interp(tk, *table)
+    c, s = np.cos(yaw), np.sin(yaw)
+    v = np.stack([u * c, u * s, 0 * u], -1)
+    vdot = np.stack([du * c - u * r * s, du * s + u * r * c, 0 * u], -1)
+    wen = np.stack(
+        [v[:, 1] / (n_ + ALT), -v[:, 0] / (m_ + ALT), -v[:, 1] * np.tan(LAT) / (n_ + ALT)], -1
+    )
+    Cbn = np.transpose(attitude.dcm_from_euler(0 * yaw, 0 * yaw, yaw), (0, 2, 1))
+    gyro = np.einsum("kij,kj->ki", Cbn, wie + wen) + np.stack([0 * r, 0 * r, r], -1)
+    accel = np.einsum("kij,kj->ki", Cbn, vdot + np.cross(2 * wie + wen, v) - g)
+    return gyro, accel
+
+
+def _true_samples(n, profile=_profile):
+    """Interval-mean true IMU samples (n, 3) of the designed drive (Gauss-Legendre, 4 nodes)."""
+    nodes, weights = np.polynomial.legendre.leggauss(4)
+    table = _yaw_table(n * DT, profile)
+    gyro = np.zeros((n, 3))
+    accel = np.zeros((n, 3))
     for node, w in zip(nodes, weights, strict=True):
         tk = (np.arange(n) + 0.5 + 0.5 * node) * DT
-        u, du, r = _profile(tk)
-        yaw = np.interp(tk, tf, yawf)
-        c, s = np.cos(yaw), np.sin(yaw)
-        v = np.stack([u * c, u * s, 0 * u], -1)
-        vdot = np.stack([du * c - u * r * s, du * s + u * r * c, 0 * u], -1)
-        wen = np.stack(
-            [v[:, 1] / (n_ + ALT), -v[:, 0] / (m_ + ALT), -v[:, 1] * np.tan(LAT) / (n_ + ALT)], -1
-        )
-        Cbn = np.transpose(attitude.dcm_from_euler(0 * yaw, 0 * yaw, yaw), (0, 2, 1))
-        win = wie + wen
-        gyro += 0.5 * w * (np.einsum("kij,kj->ki", Cbn, win) + np.stack([0 * r, 0 * r, r], -1))
-        accel += 0.5 * w * np.einsum("kij,kj->ki", Cbn, vdot + np.cross(2 * wie + wen, v) - g)
+        gk, ak = _true_rates(tk, profile, table)
+        gyro += 0.5 * w * gk
+        accel += 0.5 * w * ak
     return gyro, accel
 
 
@@ -104,13 +116,18 @@ def drive():
     return t, gyro, accel, truth, still
 
 
-def _measurements(truth, gyro, still, rng, sig):
-    """Measurement values of the truth with the filter's own noise model."""
+def _measurements(truth, gyro, still, rng, sig, profile=_profile, nhc_lever=(0.0, 0.0, 0.0)):
+    """Measurement values of the truth with the filter's own noise model.
+
+    Lever-arm terms use the true rate at each stamp (``gyro`` holds interval means).
+    """
     n = still.size
     states = truth.states[1:]
     C = attitude.dcm_from_quat(truth.q_nb[1:])
     v_b = np.einsum("kji,kj->ki", C, truth.v_n[1:])
-    odo = v_b[:, 0] + np.cross(gyro, ODO_LEVER)[:, 0] + rng.normal(0, sig["odo"], n)
+    t = truth.t[1:]
+    rate = _true_rates(t, profile, _yaw_table(t[-1] + DT, profile))[0]
+    odo = v_b[:, 0] + np.cross(rate, ODO_LEVER)[:, 0] + rng.normal(0, sig["odo"], n)
     k_gnss = np.arange(19, n, 20)  # 1 Hz
     ant = earth.lla_from_ned(
         states[k_gnss, 0],
@@ -124,7 +141,7 @@ def _measurements(truth, gyro, still, rng, sig):
         odo=odo,
         k_gnss=k_gnss,
         gnss=ant,
-        nhc=v_b[:, 1:] + rng.normal(0, sig["nhc"], (n, 2)),
+        nhc=(v_b + np.cross(rate, nhc_lever))[:, 1:] + rng.normal(0, sig["nhc"], (n, 2)),
     )
 
 
@@ -400,3 +417,96 @@ def test_schedule_carries_the_consider_and_noise_terms(drive):
     # ... and the model's when it has one (a low-passed point sample).
     m2 = dataclasses.replace(MODEL, gyro_sample_sigma_rad_s=(1e-3, 2e-3, 3e-3))
     assert np.allclose(aids.gyro_sample_sigma(m2, DT), [1e-3, 2e-3, 3e-3])
+
+
+# --- stops in the corners: the heading stays consistent (the heading-frame reset) -----------
+
+CORNER_K = 1.0 / 6.0  # 1/m: the bench course's 6 m corner radius
+CORNER_LEVER = np.array([-1.0, 0.0, 0.5])  # IMU to the rear contact, as on the bench car
+CORNER_SF = 0.01  # gyro scale-factor error, 1 sigma (the paper profile's)
+CORNER_EASE_S = 3.0  # s: the curvature eases in and out (a yaw acceleration below 0.3 rad/s^2)
+
+
+def _corner_segments():
+    """(t0, t1, v0, v1, turning): start, then 4 corners of decelerate-turn, stop, turn out."""
+    seg = [(20.0, 24.0, 0.0, 3.0, False)]
+    tc = 24.0
+    for _ in range(4):
+        seg += [(tc, tc + 8, 3.0, 3.0, False), (tc + 8, tc + 12, 3.0, 0.0, True),
+                (tc + 15, tc + 19, 0.0, 3.0, True)]  # fmt: skip
+        tc += 19
+    seg += [(tc, tc + 8, 3.0, 3.0, False), (tc + 8, tc + 12, 3.0, 0.0, False)]
+    return seg, tc + 22
+
+
+def _corner_profile(t):
+    """Speed u, its rate and yaw rate of a car that stops in the middle of every corner.
+
+    The curvature eases in over the first second of a corner's braking half and out over
+    the last second of its accelerating half, so the yaw rate is smooth.
+    """
+    u, du, kappa = np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
+    for a, b, v0, v1, turning in _corner_segments()[0]:
+        inside = (t >= a) & (t < b)
+        s, ds = _smoothstep((t - a) / (b - a))
+        u = np.where(inside, v0 + (v1 - v0) * s, u)
+        du = np.where(inside, (v1 - v0) * ds / (b - a), du)
+        if turning:
+            ease = _smoothstep((t - a if v1 == 0 else b - t) / CORNER_EASE_S)[0]
+            kappa = np.where(inside, CORNER_K * ease, kappa)
+    return u, du, -kappa * u
+
+
+@pytest.fixture(scope="module")
+def corner_mc():
+    n = int(_corner_segments()[1] / DT)
+    t = np.arange(1, n + 1) * DT
+    gyro_true, accel_true = _true_samples(n, _corner_profile)
+    q0 = attitude.quat_from_euler(0.0, 0.0, YAW0)
+    truth = sd.integrate(t, gyro_true, accel_true, LAT, LON, ALT, [0, 0, 0], q0, t0=0.0,
+                         vertical="free")  # fmt: skip
+    still = _corner_profile(t)[0] == 0
+    model = dataclasses.replace(MODEL, gyro_scale_factor_ppm=(CORNER_SF * 1e6,) * 3)
+    noise = es.FilterNoise.from_error_model(model)
+    sig = dict(SIG, nhc=0.003)  # a tight constraint: what exposes false heading information
+    runs = []
+    for seed in range(12):
+        rng = np.random.default_rng(100 + seed)
+        P0 = SIG0.covariance(YAW0)
+        b_a = rng.normal(0, np.sqrt(np.diag(P0)[9:12]))
+        b_g = rng.normal(0, np.sqrt(np.diag(P0)[12:15]))
+        scale = 1.0 + rng.normal(0, CORNER_SF, 3)
+        gyro = gyro_true * scale + b_g + rng.normal(0, 1, (n, 3)) * np.sqrt(noise.q_g / DT)
+        accel = accel_true + b_a + rng.normal(0, 1, (n, 3)) * np.sqrt(noise.q_a / DT)
+        meas = _measurements(truth, gyro_true, still, rng, sig, _corner_profile, CORNER_LEVER)
+        dx0 = np.r_[rng.multivariate_normal(np.zeros(9), P0[:9, :9]), np.zeros(6)]
+        x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
+        sch = _schedule(still, meas, n, sig)
+        sch.gnss_flag[:] = False
+        sch.nhc_lever = CORNER_LEVER
+        out = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free").run(
+            t, gyro, accel, sch, record_cov=True
+        )
+        # The gyro bias is a slow Gauss-Markov drift in the model; here a constant: its
+        # truth stays b_g (the NEES below covers position, velocity and attitude only).
+        err = _errors(out.x, out.bias, truth.states[1:], np.tile(np.r_[b_a, b_g], (n, 1)))
+        runs.append((out, err))
+    return runs
+
+
+@pytest.mark.parametrize("block", [slice(0, 3), slice(3, 6), slice(6, 9), slice(8, 9)],
+                         ids=["pos", "vel", "att", "yaw"])  # fmt: skip
+def test_stops_in_the_corners_keep_the_nees_in_the_chi_square_band(corner_mc, block):
+    # Measured: mean NEES 3.9 / 3.1 / 3.1 / 0.6 (pos, vel, att, yaw), in band 1.00, 0.94,
+    # 1.00, 1.00. Without the heading-frame reset (errorstate.reset_frame): 6.7 / 5.4 / 5.9
+    # / 3.4, in band 0.31-0.50.
+    nees = []
+    for out, err in corner_mc:
+        e = err[:, block]
+        Pb = out.P[:, block, block]
+        nees.append(np.einsum("ki,ki->k", e, np.linalg.solve(Pb, e[..., None])[..., 0]))
+    avg = np.mean(nees, axis=0)
+    dof = block.stop - block.start
+    lo, hi = _band(dof, len(corner_mc))
+    frac = np.mean((avg >= lo) & (avg <= hi))
+    assert frac >= 0.9, (frac, avg.mean())

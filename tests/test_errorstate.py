@@ -320,3 +320,37 @@ def test_a_gyro_scale_factor_error_grows_the_heading_sigma_with_the_turned_angle
     out = flt.run(t, gyro, accel, es.Schedule(n))
     assert out.sigma[-1, 8] == pytest.approx(0.01 * rate * n * dt, rel=0.02)
     assert out.sigma[-1, 6] < 1e-3 and out.sigma[-1, 7] < 1e-3
+
+
+# --- heading-frame reset and lever-arm consider terms ------------------------------------------
+
+
+def test_reset_frame_is_the_congruence_with_the_reset_jacobian():
+    rng = np.random.default_rng(7)
+    nc = es.N_CONSIDER
+    Pa = _spd(rng, 15 + nc) * 1e-3
+    P, pxc = Pa[:15, :15].copy(), Pa[:15, 15:].copy()
+    dmove = rng.normal(size=6)
+    G = np.eye(15)
+    e_d = np.array([0.0, 0.0, 1.0])
+    G[0:3, 8] = np.cross(dmove[0:3], e_d)  # dr <- dr + (d_r x e_D) psi_D
+    G[3:6, 8] = np.cross(dmove[3:6], e_d)  # dv <- dv + (d_v x e_D) psi_D
+    P1, pxc1 = P.copy(), pxc.copy()
+    es.reset_frame(P1, pxc1, dmove)
+    assert np.allclose(P1, G @ P @ G.T, rtol=1e-12, atol=1e-15)
+    assert np.allclose(pxc1, G @ pxc, rtol=1e-12, atol=1e-15)
+
+
+def test_reset_frame_keeps_a_rotated_velocity_error_rotation_consistent():
+    # A pure heading error psi_D of a rotated estimate (v^ = exp(-[psi x]) v) has
+    # dv = [v x] psi; after the estimate moves to v + d, the same heading error means
+    # dv = [(v + d) x] psi: the reset maps the covariance of the first into the second.
+    v, d, s = np.array([3.0, 1.0, 0.0]), np.array([-0.4, 0.2, 0.0]), 0.1
+    J = np.zeros(15)
+    J[8] = 1.0
+    J[3:6] = np.cross(v, [0.0, 0.0, 1.0])
+    P = np.outer(J, J) * s**2
+    es.reset_frame(P, np.zeros((15, es.N_CONSIDER)), np.r_[np.zeros(3), d])
+    J2 = J.copy()
+    J2[3:6] = np.cross(v + d, [0.0, 0.0, 1.0])
+    assert np.allclose(P, np.outer(J2, J2) * s**2, atol=1e-15)
