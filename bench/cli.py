@@ -110,9 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--imu-delay-s",
-        type=float,
         default=None,
-        help="group delay of the samples, s (default: imu.json's group_delay_s, else 0)",
+        help="group delay of the samples, s: one number, or six for gyro x,y,z and accel x,y,z "
+        "(default: imu.json's group_delay_s, else 0)",
     )
     _add_nav_args(p, defaults=True)
     p.set_defaults(func=_cmd_nav)

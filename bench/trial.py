@@ -241,20 +241,33 @@ def truth_track(truth: Any) -> dict[str, Any]:
     }
 
 
-def imu_delay_s(profile: Any) -> float:
-    """Low-frequency group delay (s) of the profile's hardware low-pass, 0 without one.
+def imu_delay_s(profile: Any) -> tuple[float, ...]:
+    """Low-frequency group delay (s) of each channel: gyro x, y, z, accelerometer x, y, z.
 
-    For an analog prototype ``H(s) = b0 / A(s)`` the delay at DC is ``a1 / a0``; for the
-    2nd-order Butterworth at 5 Hz it is ``sqrt(2) / (2 pi 5 Hz) = 45 ms``. The aiding
-    sensors are not filtered, so the filter meets them this much later.
+    The sensor's own bandwidth and, for point samples, the hardware low-pass. For an
+    analog prototype ``H(s) = b0 / A(s)`` the delay at DC is ``a1 / a0``: the paper's
+    2nd-order Butterworth at 5 Hz delays by ``sqrt(2) / (2 pi 5 Hz) = 45 ms``, a
+    single-pole 10 Hz gyro by ``1 / (2 pi 10 Hz) = 16 ms``. Interval-mean samples are
+    not delayed (their low-pass is the mean over the interval, stamped at its end). The
+    aiding sensors are not filtered, so these are the lags of the IMU behind them.
     """
     from scipy.signal import butter
 
+    def delay(order: int, f_hz: float) -> float:
+        _, a = butter(order, 2.0 * np.pi * f_hz, analog=True)
+        return float(a[-2] / a[-1])
+
+    if profile.output.kind != "point":
+        return (0.0,) * 6
     flt = profile.filter
-    if not flt.enabled or profile.output.kind != "point":
-        return 0.0
-    _, a = butter(flt.order, 2.0 * np.pi * flt.cutoff_hz, analog=True)
-    return float(a[-2] / a[-1])
+    hw = delay(flt.order, flt.cutoff_hz) if flt.enabled else 0.0
+    out = []
+    for sec in ("gyro", "accel"):
+        ch = getattr(profile, sec).channel()
+        for i in range(3):
+            own = ch.bandwidth_order and delay(ch.bandwidth_order, float(ch.bandwidth_hz[i]))
+            out.append(hw + float(own))
+    return tuple(out)
 
 
 def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict[str, Any]:
@@ -264,13 +277,16 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
 
     aids = parse_aids(scenario.nav.aids)
     aux: dict[str, Any] = {
-        # The IMU stamps are corrected for the filter delay in the pipeline (NavOptions).
+        # The IMU channels are advanced by their delays in the pipeline (NavOptions).
         # ZUPT and NHC sigmas: what the bench car does at rest and at its rear contact
-        # (bench.odometer.constraint_stats), as white noise at the sample rate.
+        # (bench.odometer.constraint_stats), as white noise at the sample rate; the NHC
+        # slip: the rear contact's lateral velocity per omega_z v_x (constraint_stats
+        # fits -0.011 s, which leaves 0.0006 m/s rms).
         "aid_config": AidConfig(
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
             zupt_sigma_m_s=0.0015,
             nhc_sigma_m_s=(0.035, 0.045),
+            nhc_slip_s=-0.011,
         )
     }
     from bench import gnss
@@ -301,12 +317,26 @@ def _write_aiding_logs(out: Path, aux: dict[str, Any], paths: dict[str, str]) ->
     paths["gnss"] = str(out / "gnss.csv")
 
 
-def _add_vehicle_meta(path: Path, cfg: Any, delay_s: float, lla0: Any) -> None:
+def _delay_arg(text: str) -> list[float]:
+    """``--imu-delay-s``: one number or six comma-separated numbers (s)."""
+    try:
+        vals = [float(v) for v in str(text).split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) not in (1, 6) or not all(np.isfinite(v) and v >= 0 for v in vals):
+        raise ValueError(
+            f"--imu-delay-s = {text!r}: expected one number >= 0 or six comma-separated "
+            "(gyro x,y,z, accel x,y,z)"
+        )
+    return vals
+
+
+def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:
     """Record in imu.json the samples' group delay, the IMU's surveyed start and the NHC arm."""
     import json
 
     meta = json.loads(path.read_text())
-    meta["group_delay_s"] = delay_s
+    meta["group_delay_s"] = list(delay_s)
     meta["initial_position"] = {
         "lat_deg": float(np.rad2deg(lla0[0])),
         "lon_deg": float(np.rad2deg(lla0[1])),
@@ -317,6 +347,7 @@ def _add_vehicle_meta(path: Path, cfg: Any, delay_s: float, lla0: Any) -> None:
         "nhc_lever_b_m": list(cfg.nhc_lever_b),
         "zupt_sigma_m_s": cfg.zupt_sigma_m_s,
         "nhc_sigma_m_s": list(cfg.nhc_sigma_m_s),
+        "nhc_slip_s": cfg.nhc_slip_s,
     }
     write_json(path, meta)
 
@@ -363,9 +394,9 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         args.aids,
         args.vertical or "damped",
         "gyrocompass" if yaw is None else "known",
-        args.imu_delay_s
+        _delay_arg(args.imu_delay_s)
         if args.imu_delay_s is not None
-        else float(log.meta.get("group_delay_s", 0.0)),
+        else log.meta.get("group_delay_s", 0.0),
     )
     if opts.align_given:
         raise ValueError("--align truth: not available for a log; use static:SECONDS")
@@ -381,6 +412,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
             nhc_sigma_m_s=tuple(
                 float(v) for v in vehicle.get("nhc_sigma_m_s", default.nhc_sigma_m_s)
             ),
+            nhc_slip_s=float(vehicle.get("nhc_slip_s", default.nhc_slip_s)),
         )
     run = pipeline.navigate(
         log.t,

@@ -20,11 +20,12 @@ Steps:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ins import align as align_mod
 from ins import attitude, calibrate, strapdown
@@ -43,9 +44,11 @@ class NavOptions:
     calibrate_s: float = 15.0  # 0: no calibration
     aids: str = "none"
     vertical: str = "damped"
-    #: group delay of the samples behind true time (an anti-alias filter), s: the stamps are
-    #: moved back by it before navigation, so the solution is stamped in true time
-    imu_delay_s: float = 0.0
+    #: group delay of each channel (gyro x, y, z, accelerometer x, y, z) behind true time,
+    #: s: the sensor's own bandwidth plus an anti-alias filter. Each channel is advanced by
+    #: its delay (:func:`advance_channels`) before navigation, so the solution is in true
+    #: time on the log's stamps and gyro and accelerometer meet each other and the aids.
+    imu_delay_s: tuple[float, ...] = (0.0,) * 6
     #: run the paper's pre-filter (eq. 9-12) on every axis with the calibrated warm-up model,
     #: instead of subtracting the warm-up curve alone (needs a calibration)
     prefilter: bool = False
@@ -157,7 +160,7 @@ def parse_options(
     aids: str,
     vertical: str,
     yaw: str,
-    imu_delay_s: float = 0.0,
+    imu_delay_s: float | Sequence[float] = 0.0,
     prefilter: bool = False,
 ) -> NavOptions:
     """Options from their command-line strings; errors name the option."""
@@ -172,7 +175,73 @@ def parse_options(
     cal_s = _window_spec(calibrate_, "calibrate")
     if prefilter and cal_s == 0.0:
         raise ValueError("prefilter: needs a calibration window (calibrate = static:SECONDS)")
-    return NavOptions(align_s, given, yaw, cal_s, aids, vertical, float(imu_delay_s), prefilter)
+    return NavOptions(align_s, given, yaw, cal_s, aids, vertical, channel_delays(imu_delay_s),
+                      prefilter)  # fmt: skip
+
+
+def channel_delays(delay_s: float | Sequence[float]) -> tuple[float, ...]:
+    """Six per-channel delays (s) from one number (all channels) or six; each finite, >= 0."""
+    d = np.atleast_1d(np.asarray(delay_s, dtype=float)).reshape(-1)
+    if d.size == 1:
+        d = np.repeat(d, 6)
+    if d.size != 6 or not np.all(np.isfinite(d)) or np.any(d < 0):
+        raise ValueError(
+            f"imu_delay_s = {delay_s!r}: expected one number >= 0 or six "
+            "(gyro x, y, z, accelerometer x, y, z)"
+        )
+    return tuple(float(x) for x in d)
+
+
+def interpolated_noise(
+    model: ImuErrorModel, delay_s: Sequence[float], t: ArrayLike, rho: ArrayLike | None = None
+) -> ImuErrorModel:
+    """Return the error model of :func:`advance_channels`' output (its per-sample noise).
+
+    Interpolating at fraction ``a`` between two samples whose noise has neighbour
+    correlation ``rho`` (6,) (default 0: independent) scales its variance by
+    ``(1 - a)^2 + a^2 + 2 a (1 - a) rho``; the density, which sets what a longer mean
+    sees, is unchanged.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.size < 2 or not any(delay_s):
+        return model
+    dt = float(np.median(np.diff(t)))
+    a = np.asarray(delay_s, dtype=float) / dt % 1.0
+    r = np.zeros(6) if rho is None else np.clip(np.asarray(rho, dtype=float), -1.0, 1.0)
+    k = np.sqrt((1.0 - a) ** 2 + a**2 + 2.0 * a * (1.0 - a) * r)
+    g = np.asarray(model.gyro_sample_sigma_rad_s, dtype=float)
+    f = np.asarray(model.accel_sample_sigma_m_s2, dtype=float)
+    g = np.where(g > 0, g, np.asarray(model.gyro_noise_density_rad_s_rthz) / np.sqrt(dt))
+    f = np.where(f > 0, f, np.asarray(model.accel_noise_density_m_s2_rthz) / np.sqrt(dt))
+    return replace(
+        model,
+        gyro_sample_sigma_rad_s=tuple((g * k[:3]).tolist()),
+        accel_sample_sigma_m_s2=tuple((f * k[3:]).tolist()),
+    )
+
+
+def advance_channels(
+    t: ArrayLike, gyro: ArrayLike, accel: ArrayLike, delay_s: Sequence[float]
+) -> tuple[Array, Array]:
+    """Advance each channel by its delay: ``x_c(t_k + d_c)`` by linear interpolation.
+
+    ``t`` (n,) s, evenly spaced; ``gyro``/``accel`` (n, 3); ``delay_s`` (6,) s. A channel
+    that lags true time by ``d_c`` (a low-pass's group delay at low frequency) then meets
+    true time at the log's own stamps; the last ``d_c`` of the log hold the final sample.
+    Interpolation between neighbouring samples is exact for motion well below the
+    sample rate (the car: below 2 Hz at 20 Hz).
+    """
+    t = np.asarray(t, dtype=float)
+    data = np.hstack([np.asarray(gyro, dtype=float), np.asarray(accel, dtype=float)])
+    n = t.size
+    if n < 2 or not any(delay_s):
+        return data[:, :3].copy(), data[:, 3:].copy()
+    dt = float(np.median(np.diff(t)))
+    k = np.arange(n, dtype=float)
+    for c, d in enumerate(delay_s):
+        if d > 0:
+            data[:, c] = np.interp(k + d / dt, k, data[:, c])
+    return data[:, :3], data[:, 3:]
 
 
 def navigate(
@@ -193,11 +262,19 @@ def navigate(
     navigation solution starts at the end of that window, from the initial position at
     rest, and is returned from there on (one row per sample).
     """
-    if not (np.isfinite(options.imu_delay_s) and options.imu_delay_s >= 0.0):
-        raise ValueError(f"imu_delay_s = {options.imu_delay_s}: expected a number >= 0")
-    t = np.asarray(t, dtype=float) - options.imu_delay_s
-    gyro = np.asarray(gyro, dtype=float)
-    accel = np.asarray(accel, dtype=float)
+    t = np.asarray(t, dtype=float)
+    delays = channel_delays(options.imu_delay_s)
+    rho = None
+    if not options.align_given and t.size > 2:
+        # neighbour correlation of the samples' noise, from the static start
+        static_s = max(options.align_s, options.calibrate_s)
+        raw = np.hstack([np.asarray(gyro, float), np.asarray(accel, float)])
+        still = raw[t <= t[0] + static_s]
+        if still.shape[0] > 10:
+            x = still - still.mean(axis=0)
+            rho = np.sum(x[1:] * x[:-1], axis=0) / np.maximum(np.sum(x * x, axis=0), 1e-300)
+    gyro, accel = advance_channels(t, gyro, accel, delays)
+    error_model = interpolated_noise(error_model, delays, t, rho)
     t_first = float(t[0]) if kind == "point" else float(t[0] - 1.0 / rate_hz)
     static_s = 0.0 if options.align_given else max(options.align_s, options.calibrate_s)
     t_start = t_first + static_s

@@ -250,7 +250,7 @@ def test_nav_reads_a_foreign_csv_through_a_log_spec(static_trial, tmp_path):
         "--init-yaw-deg",
         "0",
         "--imu-delay-s",
-        str(meta["group_delay_s"]),
+        ",".join(str(d) for d in meta["group_delay_s"]),
         "--init-lat-deg",
         str(start["lat_deg"]),
         "--init-lon-deg",

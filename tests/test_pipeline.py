@@ -78,3 +78,44 @@ def test_prefilter_needs_a_calibration():
 
     with pytest.raises(ValueError, match="calibration"):
         parse_options("static:15", "none", "none", "damped", "known", prefilter=True)
+
+
+# --- per-channel group delays --------------------------------------------------------------
+
+
+def test_advance_channels_removes_each_channels_delay():
+    from ins.pipeline import advance_channels
+
+    t = np.arange(400) * 0.05
+    delays = (0.061, 0.061, 0.061, 0.050, 0.050, 0.068)
+    f = 0.3  # Hz, vehicle motion
+    true = np.column_stack([np.sin(2 * np.pi * f * t + c) for c in range(6)])
+    lagged = np.column_stack(
+        [np.sin(2 * np.pi * f * (t - d) + c) for c, d in enumerate(delays)]
+    )
+    g, a = advance_channels(t, lagged[:, :3], lagged[:, 3:], delays)
+    inner = slice(0, -3)  # the last samples hold the final value
+    err = np.abs(np.hstack([g, a]) - true)[inner]
+    assert err.max() < 2e-3  # linear interpolation at 20 Hz of a 0.3 Hz sine
+    assert np.abs(lagged - true)[inner].max() > 0.1  # the delay itself is far larger
+
+
+def test_channel_delays_take_one_number_or_six():
+    from ins.pipeline import channel_delays
+
+    assert channel_delays(0.045) == (0.045,) * 6
+    assert channel_delays([0.1, 0.1, 0.1, 0.0, 0.0, 0.2])[5] == 0.2
+    for bad in ([0.1, 0.2], -0.01, [np.nan] * 6):
+        with pytest.raises(ValueError, match="imu_delay_s"):
+            channel_delays(bad)
+
+
+def test_paper_profile_delays_add_the_sensor_bandwidth_to_the_butterworth():
+    from bench.sensors.profile import load_profile
+
+    d = trial.imu_delay_s(load_profile("paper"))
+    butter = np.sqrt(2) / (2 * np.pi * 5.0)  # 2nd-order Butterworth at 5 Hz, 45 ms
+    gyro = 1 / (2 * np.pi * 10.0)  # single pole at the 10 Hz gyro bandwidth
+    accel = [1 / (2 * np.pi * f) for f in (30.0, 30.0, 7.0)]
+    assert np.allclose(d, [butter + gyro] * 3 + [butter + a for a in accel], rtol=1e-9)
+    assert trial.imu_delay_s(load_profile("ideal")) == (0.0,) * 6  # interval means
