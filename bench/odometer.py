@@ -138,6 +138,8 @@ def equivalent_white_sigma(x: ArrayLike, dt: float, max_lag_s: float = 5.0) -> f
     ``x`` (n,) samples at ``dt`` (s); its mean is kept in ``s`` (a bias counts as error).
     """
     x = np.asarray(x, float)
+    if x.size == 0:
+        return float("nan")
     s2 = float(np.mean(x * x))
     if s2 == 0.0:
         return 0.0
@@ -158,7 +160,8 @@ def constraint_stats(truth, rate_hz: float = 20.0, lever_b=REAR_CONTACT_LEVER_B)
     At ``rate_hz`` samples: the standstill velocity of the IMU (sway; per NED axis, m/s)
     and the lateral and vertical velocity of the NHC point ``lever_b`` while driving
     (tyre slip, bounce), each as rms and as :func:`equivalent_white_sigma` (the ZUPT/NHC
-    measurement sigma of a filter that applies them at every sample).
+    measurement sigma of a filter that applies them at every sample); and the lateral slip
+    per ``omega_z v_x`` (s), least squares, with the rms it leaves.
     """
     from ins.attitude import dcm_from_quat
 
@@ -170,11 +173,20 @@ def constraint_stats(truth, rate_hz: float = 20.0, lever_b=REAR_CONTACT_LEVER_B)
     speed = np.linalg.norm(v_n, axis=1)
     still, moving = speed < 0.01, speed > 0.1
     out = {"dt_s": dt}
-    out["still_rms_m_s"] = np.sqrt(np.mean(v_n[still] ** 2, axis=0)).tolist()
+    out["still_rms_m_s"] = (
+        np.sqrt(np.mean(v_n[still] ** 2, axis=0)).tolist() if still.any() else [np.nan] * 3
+    )
     out["still_white_m_s"] = [equivalent_white_sigma(v_n[still, i], dt) for i in range(3)]
     for i, name in ((1, "lateral"), (2, "vertical")):
         out[f"nhc_{name}_rms_m_s"] = float(np.sqrt(np.mean(v_b[moving, i] ** 2)))
         out[f"nhc_{name}_white_m_s"] = equivalent_white_sigma(v_b[moving, i], dt)
+    # Tyre slip: the lateral velocity of the NHC point per omega_z v_x (least squares; the
+    # filter's nhc_slip_s), and what remains of it.
+    x = truth.omega_nb_b[::step, 2] * np.einsum("nji,nj->ni", C, v_n)[:, 0]
+    lat = v_b[moving, 1]
+    slip = float(np.dot(x[moving], lat) / max(np.dot(x[moving], x[moving]), 1e-12))
+    out["nhc_slip_s"] = slip
+    out["nhc_lateral_after_slip_rms_m_s"] = float(np.sqrt(np.mean((lat - slip * x[moving]) ** 2)))
     return out
 
 

@@ -1,22 +1,23 @@
 """Bench-level consistency and ranking of the aided filter (paper profile, seeded Monte Carlo).
 
-One Monte Carlo of ``triangle-3-stops`` (the scenario's ``paper`` profile) over ``SEEDS``,
-each seed driven and sensed once and navigated with every aid set
-(:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
+One Monte Carlo of ``triangle-3-stops`` (the scenario's ``paper`` profile) over ``SEEDS``
+(30, as the issue's benchmark), each seed driven and sensed once and navigated with every
+aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 * consistency: the run-averaged NEES of the position, velocity and attitude blocks and
   the NIS of every measurement type lie in the two-sided chi-square band (here a looser
-  99 % band over fewer seeds than the benchmark's 95 % over 30);
+  99 % band than the benchmark's 95 %);
 * ranking: the median final horizontal error strictly decreases
   none > zupt > zupt+nhc > zupt+nhc+odo;
 * static: a car standing 60 s with ZUPT/ZARU stays below 0.1 m 2drms.
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
-failures (to be unmarked) as soon as they pass. What is left: the heading grows
-overconfident late in the run (NHC and odometer feed it through the accelerometers in the
-turns while coloured errors the model treats as white remain: vibration, undithered
-quantisation, non-linearity, the car's correlated slip and bounce); the NHC and ZUPT
-sigmas are the equivalent white noise of the car's correlated constraint errors, which
+failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band): NEES means
+4.0 / 6.2 / 5.0 (position, velocity, attitude; 3 expected), 57 / 30 / 41 % of the epochs
+in band. What is left: the heading still grows overconfident late in the run with the
+odometer, and the tilt sits at about 1.4 times its variance (the undithered A/D and the
+vibration noise, which the filter does not model); the NHC and ZUPT sigmas are the
+equivalent white noise of the car's correlated constraint errors (bounce, sway), which
 keeps the NEES honest but makes their NIS small.
 """
 
@@ -25,9 +26,9 @@ import pytest
 from bench import montecarlo as mc
 from bench.scenario import load_scenario
 
-SEEDS = list(range(1, 11))
+SEEDS = list(range(1, 31))
 AID_SETS = ["none", "zupt", "zupt+nhc", "zupt+nhc+odo"]
-#: looser than the benchmark (95 % band, 90 % of epochs, 30 seeds)
+#: looser than the benchmark's 95 % band
 BAND_P = 0.99
 MIN_FRACTION = 0.9
 
@@ -44,7 +45,7 @@ NOT_YET = pytest.mark.xfail(strict=True, reason="not yet consistent on the bench
 @pytest.mark.parametrize(
     "block",
     [
-        pytest.param("position", marks=NOT_YET),
+        pytest.param("position", marks=NOT_YET),  # 0.60 of the epochs in the 99 % band
         pytest.param("velocity", marks=NOT_YET),
         pytest.param("attitude", marks=NOT_YET),
     ],
@@ -70,13 +71,14 @@ def test_nis_of_each_measurement_type_lies_in_the_chi_square_band(monte_carlo, n
     assert cons["band_fraction"] >= MIN_FRACTION, cons
 
 
-def test_nees_is_within_an_order_of_magnitude_of_its_dof(monte_carlo):
-    # A weaker, passing bound that guards the consider model against regressions: before
-    # it the means were 17 (position), 48 (velocity), 27 (attitude) for 3 degrees of freedom.
+def test_nees_stays_within_two_and_a_half_times_its_dof(monte_carlo):
+    # A weaker, passing bound that guards against regressions. The means were 17, 48, 27
+    # (position, velocity, attitude) before the consider parameters, 7.2, 13.3, 10.8
+    # before the heading-frame reset, the channel delays and the NHC slip; now 4.0, 6.2, 5.0.
     _, summary = monte_carlo
     cons = summary["aids"]["zupt+nhc+odo"]["consistency"]
     for block in mc.BLOCKS:
-        assert 0.3 < cons[block]["mean"] < 3.0 * 3, (block, cons[block])
+        assert 0.3 < cons[block]["mean"] < 2.5 * 3, (block, cons[block])
 
 
 def test_each_aid_lowers_the_median_final_error(monte_carlo):

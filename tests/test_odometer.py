@@ -74,3 +74,28 @@ def test_equivalent_white_sigma_of_a_first_order_process():
     )
     w = rng.normal(size=n)
     assert od.equivalent_white_sigma(w, 0.05) == pytest.approx(np.std(w), rel=0.02)
+
+
+def test_constraint_stats_fit_the_lateral_slip_per_omega_z_v_x():
+    from types import SimpleNamespace
+
+    from ins import attitude
+
+    # A level car at 3 m/s turning at a slowly varying rate whose rear contact slides
+    # sideways by slip * omega_z * v_x: the fit gives slip back, and nothing remains.
+    dt, n, slip = 0.002, 50_000, -0.011
+    t = np.arange(n) * dt
+    wz = 0.4 * np.sin(2 * np.pi * t / 20.0)
+    yaw = np.cumsum(wz) * dt
+    lever = np.array(od.REAR_CONTACT_LEVER_B)
+    v_b = np.column_stack([np.full(n, 3.0), slip * wz * 3.0 - wz * lever[0], np.zeros(n)])
+    q = attitude.quat_from_euler(0 * yaw, 0 * yaw, yaw)
+    C = attitude.dcm_from_quat(q)
+    truth = SimpleNamespace(
+        dt=dt, q_nb=q, v_n=np.einsum("nij,nj->ni", C, v_b),
+        omega_nb_b=np.column_stack([0 * wz, 0 * wz, wz]),
+    )  # fmt: skip
+    stats = od.constraint_stats(truth, lever_b=tuple(lever))
+    assert stats["nhc_slip_s"] == pytest.approx(slip, rel=1e-6)
+    assert stats["nhc_lateral_after_slip_rms_m_s"] < 1e-9
+    assert stats["nhc_lateral_rms_m_s"] > 5e-3
