@@ -3,7 +3,8 @@
 Each seed is driven and sensed once (:func:`bench.trial.run_bench`); every aid set then
 navigates the same samples, so aid sets are compared on identical physics and sensor
 errors. A seed's result is written atomically to ``DIR/trials/seed-NNNN.json`` as soon as
-it is done, and a rerun skips seeds already there (resume after a kill).
+it is done, and a rerun skips seeds already there (resume after a kill) when their
+:func:`fingerprint` (scenario, profile file, code) matches; otherwise they are run again.
 
 Consistency: with ``nees=True`` each trial also returns, per aid set, the normalised
 estimation error squared of the position, velocity and attitude blocks at every scored
@@ -73,6 +74,30 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
     return out
 
 
+def fingerprint(scenario: Any) -> str:
+    """Short hash of what a seed's result depends on: the scenario and the code.
+
+    The scenario as TOML, the sensor profile's file, and the sources of ``ins``, ``bench``
+    and ``models``: a resumed run reuses a stored seed only when all of them are unchanged.
+    """
+    import hashlib
+
+    from bench.config import dumps_toml, to_dict
+    from bench.sensors.profile import profile_path
+
+    h = hashlib.sha256(dumps_toml(to_dict(scenario)).encode())
+    prof = profile_path(scenario.sensor.profile)
+    if prof is not None:
+        h.update(prof.read_bytes())
+    root = Path(__file__).resolve().parents[1]
+    for pkg in ("ins", "bench", "models"):
+        for f in sorted((root / pkg).rglob("*")):
+            if f.suffix in (".py", ".xml", ".toml"):
+                h.update(f.relative_to(root).as_posix().encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def run_seed(args: tuple[Any, int, Sequence[str], bool]) -> dict[str, Any]:
     """One seed: drive and sense once, navigate with every aid set; plain-data result."""
     from bench import trial
@@ -112,6 +137,7 @@ def run_mc(
     """Run ``seeds`` of ``scenario`` with every aid set; results in seed order."""
     done: dict[int, dict[str, Any]] = {}
     todo = list(seeds)
+    stamp = fingerprint(scenario)
     if out is not None:
         tdir = Path(out) / "trials"
         tdir.mkdir(parents=True, exist_ok=True)
@@ -120,7 +146,8 @@ def run_mc(
             if f.is_file():
                 r = json.loads(f.read_text())
                 has_nees = all("nees" in r["aids"][a] for a in aid_sets if a != "none")
-                if set(aid_sets) <= set(r["aids"]) and (not nees or has_nees):
+                same = r.get("fingerprint") == stamp
+                if same and set(aid_sets) <= set(r["aids"]) and (not nees or has_nees):
                     done[s] = r
                     todo.remove(s)
     workers = workers or min(len(todo), os.cpu_count() or 1) or 1
@@ -132,6 +159,7 @@ def run_mc(
     results = pool.map(run_seed, jobs) if pool else map(run_seed, jobs)
     try:
         for r in results:
+            r["fingerprint"] = stamp
             done[r["seed"]] = r
             if out is not None:
                 write_json(Path(out) / "trials" / f"seed-{r['seed']:04d}.json", r)

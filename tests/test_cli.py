@@ -334,6 +334,12 @@ def test_mc_writes_a_summary_and_resumes(tmp_path):
     assert main(args) == 0  # resumes: the finished seeds are not run again
     assert seed_file.stat().st_mtime_ns == stamp
     assert (tmp_path / "summary.md").read_text().count("| zupt") == 2
+    # A seed stored by other code or another scenario is run again, not reused.
+    r = json.loads(seed_file.read_text())
+    r["fingerprint"] = "stale"
+    seed_file.write_text(json.dumps(r))
+    assert main(args) == 0
+    assert json.loads(seed_file.read_text())["fingerprint"] != "stale"
 
 
 def test_the_npz_log_navigates_like_the_csv(static_trial, tmp_path):

@@ -247,12 +247,20 @@ def profile_from_dict(data: dict[str, Any]) -> SensorProfile:
     return from_dict(SensorProfile, _broadcast(data))
 
 
+def profile_path(name_or_path: str | Path) -> Path | None:
+    """Return the TOML file of a shipped profile name or a path (None: no such profile)."""
+    p = Path(name_or_path)
+    if not (p.suffix == ".toml" or p.exists()):
+        p = PROFILE_DIR / f"{name_or_path}.toml"
+    return p if p.is_file() else None
+
+
 def load_profile(name_or_path: str | Path, dt: float | None = None) -> SensorProfile:
     """Load a shipped profile by name or a TOML path; with ``dt``, check it against that step."""
     p = Path(name_or_path)
     if not (p.suffix == ".toml" or p.exists()):
-        shipped = PROFILE_DIR / f"{name_or_path}.toml"
-        if not shipped.is_file():
+        shipped = profile_path(name_or_path)
+        if shipped is None:
             raise ConfigError(
                 "sensor.profile",
                 str(name_or_path),
