@@ -190,6 +190,35 @@ def constraint_stats(truth, rate_hz: float = 20.0, lever_b=REAR_CONTACT_LEVER_B)
     return out
 
 
+def slip_fit(t_odo: ArrayLike, speed: ArrayLike, truth, lever_b=REAR_AXLE_LEVER_B) -> dict:
+    """Least-squares ``speed = (1 + e) v_x + slip a_x + c`` of odometer samples on the truth.
+
+    ``t_odo``/``speed`` (m,) the odometer's interval-mean speeds; ``v_x`` the true interval
+    mean forward speed of the point ``lever_b`` and ``a_x`` its rate, over samples moving
+    faster than 0.5 m/s. Returns the scale error ``e``, the slip per forward acceleration
+    (s, the filter's ``odo_slip_s``), the offset and the rms left.
+    """
+    from ins.attitude import dcm_from_quat
+
+    t_odo, speed = np.asarray(t_odo, float), np.asarray(speed, float)
+    C = dcm_from_quat(truth.q_nb)
+    fwd = np.einsum("nji,nj->ni", C, truth.v_n)[:, 0] + np.cross(truth.omega_nb_b, lever_b)[:, 0]
+    cs = np.r_[0.0, np.cumsum(fwd)]
+    k = np.round(t_odo / truth.dt).astype(int)
+    step = max(1, int(round(float(np.median(np.diff(t_odo))) / truth.dt)))
+    # the wheels' travel from state k - step to state k: the speeds of steps k-step+1..k
+    ok = (k - step >= 0) & (k + 1 < cs.size)
+    vm = (cs[k[ok] + 1] - cs[k[ok] + 1 - step]) / step
+    a = np.gradient(vm, step * truth.dt)
+    z = speed[ok]
+    mov = vm > 0.5
+    A = np.column_stack([vm[mov], a[mov], np.ones(mov.sum())])
+    coef, *_ = np.linalg.lstsq(A, z[mov], rcond=None)
+    rms = float(np.sqrt(np.mean((z[mov] - A @ coef) ** 2)))
+    return {"scale_error": float(coef[0] - 1.0), "slip_s": float(coef[1]),
+            "offset_m_s": float(coef[2]), "rms_m_s": rms}  # fmt: skip
+
+
 def emit(
     truth, seed: int, config: OdometerConfig | None = None, wheel_radius_m: float = WHEEL_RADIUS_M
 ):

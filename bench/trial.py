@@ -281,12 +281,15 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # ZUPT and NHC sigmas: what the bench car does at rest and at its rear contact
         # (bench.odometer.constraint_stats), as white noise at the sample rate; the NHC
         # slip: the rear contact's lateral velocity per omega_z v_x (constraint_stats
-        # fits -0.011 s, which leaves 0.0006 m/s rms).
+        # fits -0.011 s, which leaves 0.0006 m/s rms); the odometer slip: the driven rear
+        # wheels' extra speed per forward acceleration (odometer.slip_fit: 0.0015-0.0021 s
+        # on seeds 1-3).
         "aid_config": AidConfig(
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
             zupt_sigma_m_s=0.0015,
             nhc_sigma_m_s=(0.035, 0.045),
             nhc_slip_s=-0.011,
+            odo_slip_s=0.0018,
         )
     }
     from bench import gnss
@@ -348,6 +351,7 @@ def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:
         "zupt_sigma_m_s": cfg.zupt_sigma_m_s,
         "nhc_sigma_m_s": list(cfg.nhc_sigma_m_s),
         "nhc_slip_s": cfg.nhc_slip_s,
+        "odo_slip_s": cfg.odo_slip_s,
     }
     write_json(path, meta)
 
@@ -413,6 +417,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
                 float(v) for v in vehicle.get("nhc_sigma_m_s", default.nhc_sigma_m_s)
             ),
             nhc_slip_s=float(vehicle.get("nhc_slip_s", default.nhc_slip_s)),
+            odo_slip_s=float(vehicle.get("odo_slip_s", default.odo_slip_s)),
         )
     run = pipeline.navigate(
         log.t,

@@ -87,6 +87,9 @@ class AidConfig:
     #: odometer speeds are means over the sample interval (predicted by the mean of the
     #: interval's end speeds), as :mod:`bench.odometer` makes them.
     odo_interval_mean: bool = True
+    #: longitudinal slip of the driven wheels per forward acceleration, s: the odometer
+    #: reads ``v_x + odo_slip_s * a_x`` (the bench car: 0.0018 s; 0 = off)
+    odo_slip_s: float = 0.0
     #: group delay of the IMU samples behind the aiding sensors, s (an anti-alias filter:
     #: the paper's 2nd-order 5 Hz Butterworth delays by sqrt(2)/(2 pi 5 Hz) = 45 ms); the
     #: odometer and GNSS measurements are applied this much later to meet the INS.
@@ -207,6 +210,7 @@ def build_schedule(
         s.odo_sigma[j] = np.broadcast_to(np.asarray(odometer.sigma, float), kept.shape)[kept]
         s.odo_lever = np.asarray(odometer.lever_b, float)
         s.odo_mean = np.array([float(config.odo_interval_mean)])
+        s.odo_slip = np.array([float(config.odo_slip_s)])
         s.odo_scale = np.array([float(odometer.scale_sigma)])
     if "gnss" in names and gnss is not None:
         kept, j = sample_index(t, np.asarray(gnss.t, float) + config.imu_delay_s, tol)

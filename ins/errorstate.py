@@ -660,7 +660,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     q_a, q_g, q_ba, tau_g, var_bg, hold_var,
     vel_flag, vel_z, vel_sigma, zaru_flag, zaru_sigma, nhc_flag, nhc_z, nhc_sigma, nhc_lever,
     nhc_slip, gyro_sigma,
-    odo_flag, odo_z, odo_sigma, odo_lever, odo_mean, odo_scale, gnss_flag, gnss_lla, gnss_sigma,
+    odo_flag, odo_z, odo_sigma, odo_lever, odo_mean, odo_scale, odo_slip, gnss_flag, gnss_lla,
+    gnss_sigma,
     gnss_lever,
     mark_flag, mark_lla, mark_sigma, mark_lever, gate, lever_mem,
     out_x, out_bias, out_sig, out_P, log_k, log_type, log_y, log_s, log_nis,
@@ -785,9 +786,13 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             s1[0] = odo_sigma[k]
             body_velocity_model(x, C, bias, wlev, odo_lever, rows_odo, z1, s1, y1, H1, R1)
             add_lever_gyro_noise(R1, rows_odo, odo_lever, lever_sigma)
-            if odo_mean[0] > 0.0 and not math.isnan(fwd_prev):
-                # The speed is the interval mean: predict it by the mean of the end speeds.
-                y1[0] = 0.5 * (y1[0] + z1[0] + fwd_prev) - z1[0]
+            if not math.isnan(fwd_prev):
+                fwd_now = y1[0] + z1[0]
+                if odo_mean[0] > 0.0:
+                    # The speed is the interval mean: predict it by the mean of the end speeds.
+                    y1[0] = 0.5 * (fwd_now + fwd_prev) - z1[0]
+                # Wheel slip: the driven wheels read slip * a_x more than the car moves.
+                y1[0] += odo_slip[0] * (fwd_now - fwd_prev) / dt
             # The speed carries the odometer scale error: y = ... - c z (consider param 0).
             hc_odo[0, 0] = -z1[0]
             nis = _update_c(
@@ -811,7 +816,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 keep_all,
             )
             n_log = _log(k, MARK, y3, S3, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
-        if odo_mean[0] > 0.0:
+        if odo_mean[0] > 0.0 or odo_slip[0] != 0.0:
             dcm_jit(x, C)
             w1, w2 = wlev[1] - bias[4], wlev[2] - bias[5]
             fwd_prev = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]

@@ -361,7 +361,9 @@ class Schedule:
     lateral slip of the NHC point per lateral acceleration (``v_y = slip * omega_z * v_x``
     is the expected lateral velocity), ``gyro_sigma`` (3,) rad/s the white noise of one
     gyro sample (it reaches NHC and odometer through their lever arms), ``odo_scale`` (1,)
-    the 1-sigma relative scale error of the odometer (consider noise on the position), ``mark_lla``
+    the 1-sigma relative scale error of the odometer (consider noise on the position),
+    ``odo_slip`` (1,) s the driven wheels' longitudinal slip per forward acceleration (the
+    odometer reads ``v_x + slip * a_x``), ``mark_lla``
     (3,), ``mark_sigma`` (3,) m. ``gate`` (4,) rejects an update whose NIS exceeds
     ``gate[dim]`` (inf: never).
     """
@@ -384,6 +386,7 @@ class Schedule:
     odo_lever: Array = _FILLED
     odo_mean: Array = _FILLED
     odo_scale: Array = _FILLED
+    odo_slip: Array = _FILLED
     gnss_flag: Array = _FILLED
     gnss_lla: Array = _FILLED
     gnss_sigma: Array = _FILLED
@@ -404,6 +407,7 @@ class Schedule:
         "zaru_sigma": (3, 1e-3), "nhc_sigma": (2, 0.05), "nhc_lever": (3, 0.0),
         "nhc_slip": (1, 0.0), "gyro_sigma": (3, 0.0),
         "odo_lever": (3, 0.0), "odo_mean": (1, 0.0), "odo_scale": (1, 0.0),
+        "odo_slip": (1, 0.0),
         "gnss_lever": (3, 0.0), "mark_lla": (3, 0.0),
         "mark_sigma": (3, 0.05), "mark_lever": (3, 0.0), "gate": (4, np.inf),
     }  # fmt: skip
@@ -451,7 +455,8 @@ class Schedule:
             self.vel_flag, self.vel_z, self.vel_sigma, self.zaru_flag, self.zaru_sigma,
             self.nhc_flag, self.nhc_z, self.nhc_sigma, self.nhc_lever, self.nhc_slip,
             self.gyro_sigma, self.odo_flag, self.odo_z,
-            self.odo_sigma, self.odo_lever, self.odo_mean, self.odo_scale, self.gnss_flag,
+            self.odo_sigma, self.odo_lever, self.odo_mean, self.odo_scale, self.odo_slip,
+            self.gnss_flag,
             self.gnss_lla, self.gnss_sigma, self.gnss_lever, self.mark_flag, self.mark_lla,
             self.mark_sigma,
             self.mark_lever, self.gate,

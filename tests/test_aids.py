@@ -313,6 +313,10 @@ def test_schedule_wiring(drive):
     s2, _ = aids.build_schedule("odo", t, gyro, accel, MODEL, odometer=odo, config=late)
     assert np.array_equal(np.flatnonzero(s2.odo_flag), np.arange(1, n, 2))
     assert s2.odo_mean[0] == 1.0
+    assert s2.odo_slip[0] == 0.0  # off unless the vehicle's slip is given
+    slip = aids.AidConfig(odo_slip_s=0.002, nhc_slip_s=-0.01)
+    s3, _ = aids.build_schedule("nhc+odo", t, gyro, accel, MODEL, odometer=odo, config=slip)
+    assert s3.odo_slip[0] == 0.002 and s3.nhc_slip[0] == -0.01
     s, _ = aids.build_schedule("zupt+nhc", t, gyro, accel, MODEL, standstill=still)
     assert np.array_equal(s.zaru_flag, still) and np.array_equal(s.nhc_flag, ~still)
     with pytest.raises(ValueError, match="'gnss' needs gnss"):

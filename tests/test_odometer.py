@@ -99,3 +99,25 @@ def test_constraint_stats_fit_the_lateral_slip_per_omega_z_v_x():
     assert stats["nhc_slip_s"] == pytest.approx(slip, rel=1e-6)
     assert stats["nhc_lateral_after_slip_rms_m_s"] < 1e-9
     assert stats["nhc_lateral_rms_m_s"] > 5e-3
+
+
+def test_slip_fit_recovers_the_slip_per_forward_acceleration():
+    from types import SimpleNamespace
+
+    # A straight run with speed changes; the wheels turn slip * a faster than the car.
+    slip = 0.0035
+    t = np.arange(int(40 / DT) + 1) * DT
+    v = 2.0 + 1.5 * np.sin(2 * np.pi * t / 10.0)
+    a = np.gradient(v, DT)
+    x = np.cumsum(np.r_[0.0, v[1:] * DT])
+    theta = np.cumsum(np.r_[0.0, (v + slip * a)[1:] * DT]) / R
+    cfg = od.OdometerConfig(ticks_per_rev=100_000, radius_error_rel=0.0)
+    s = od.odometer_samples(t, np.column_stack([theta] * 4), R, cfg, seed=1)
+    n = t.size
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    truth = SimpleNamespace(dt=DT, q_nb=q, v_n=np.column_stack([v, 0 * v, 0 * v]),
+                            omega_nb_b=np.zeros((n, 3)))  # fmt: skip
+    fit = od.slip_fit(s.t, s.speed, truth)
+    assert fit["slip_s"] == pytest.approx(slip, rel=0.02)
+    assert abs(fit["scale_error"]) < 1e-3 and fit["rms_m_s"] < 2e-3
+    assert x[-1] > 60  # the run covers ground
