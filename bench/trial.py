@@ -113,7 +113,8 @@ def nav_options(scenario: Scenario, profile: Any) -> Any:
     align = "truth" if (nav.align == "truth" or nav.yaw == "truth") else nav.align
     yaw = "known" if nav.yaw == "heading" else "gyrocompass"
     return parse_options(
-        align, nav.calibrate, nav.aids, nav.vertical, yaw, imu_delay_s(profile), nav.prefilter
+        align, nav.calibrate, nav.aids, nav.vertical, yaw,
+        imu_delay_s(profile, scenario.sim.timestep_s), nav.prefilter,
     )
 
 
@@ -214,7 +215,10 @@ def run_trial(
         paths["nav"] = str(ins_io.write_nav_csv(out / "nav.csv", run.solution, truth.site_lla))
         _write_aiding_logs(out, bench.aux, paths)
         _add_vehicle_meta(
-            out / "imu.json", bench.aux["aid_config"], imu_delay_s(bench.profile), truth.lla[0]
+            out / "imu.json",
+            bench.aux["aid_config"],
+            imu_delay_s(bench.profile, bench.scenario.sim.timestep_s),
+            truth.lla[0],
         )
         # The same log at full precision, with the same metadata, for ins.io.read_imu_npz.
         log = dataclasses.replace(
@@ -241,15 +245,17 @@ def truth_track(truth: Any) -> dict[str, Any]:
     }
 
 
-def imu_delay_s(profile: Any) -> tuple[float, ...]:
+def imu_delay_s(profile: Any, dt_physics: float = 0.0) -> tuple[float, ...]:
     """Low-frequency group delay (s) of each channel: gyro x, y, z, accelerometer x, y, z.
 
     The sensor's own bandwidth and, for point samples, the hardware low-pass. For an
     analog prototype ``H(s) = b0 / A(s)`` the delay at DC is ``a1 / a0``: the paper's
     2nd-order Butterworth at 5 Hz delays by ``sqrt(2) / (2 pi 5 Hz) = 45 ms``, a
-    single-pole 10 Hz gyro by ``1 / (2 pi 10 Hz) = 16 ms``. Interval-mean samples are
-    not delayed (their low-pass is the mean over the interval, stamped at its end). The
-    aiding sensors are not filtered, so these are the lags of the IMU behind them.
+    single-pole 10 Hz gyro by ``1 / (2 pi 10 Hz) = 16 ms``. The chain filters the
+    physics step's interval means held over each step ``dt_physics``, which adds half a
+    step (1 ms at 2 ms). Interval-mean samples are not delayed (their low-pass is the
+    mean over the interval, stamped at its end). The aiding sensors are not filtered, so
+    these are the lags of the IMU behind them.
     """
     from scipy.signal import butter
 
@@ -260,7 +266,7 @@ def imu_delay_s(profile: Any) -> tuple[float, ...]:
     if profile.output.kind != "point":
         return (0.0,) * 6
     flt = profile.filter
-    hw = delay(flt.order, flt.cutoff_hz) if flt.enabled else 0.0
+    hw = (delay(flt.order, flt.cutoff_hz) if flt.enabled else 0.0) + 0.5 * dt_physics
     out = []
     for sec in ("gyro", "accel"):
         ch = getattr(profile, sec).channel()

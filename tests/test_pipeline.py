@@ -113,9 +113,10 @@ def test_channel_delays_take_one_number_or_six():
 def test_paper_profile_delays_add_the_sensor_bandwidth_to_the_butterworth():
     from bench.sensors.profile import load_profile
 
-    d = trial.imu_delay_s(load_profile("paper"))
-    butter = np.sqrt(2) / (2 * np.pi * 5.0)  # 2nd-order Butterworth at 5 Hz, 45 ms
+    d = trial.imu_delay_s(load_profile("paper"), 0.002)
+    # 2nd-order Butterworth at 5 Hz, 45 ms, plus half the 2 ms step the chain holds
+    butter = np.sqrt(2) / (2 * np.pi * 5.0) + 0.001
     gyro = 1 / (2 * np.pi * 10.0)  # single pole at the 10 Hz gyro bandwidth
     accel = [1 / (2 * np.pi * f) for f in (30.0, 30.0, 7.0)]
     assert np.allclose(d, [butter + gyro] * 3 + [butter + a for a in accel], rtol=1e-9)
-    assert trial.imu_delay_s(load_profile("ideal")) == (0.0,) * 6  # interval means
+    assert trial.imu_delay_s(load_profile("ideal"), 0.002) == (0.0,) * 6  # interval means
