@@ -13,7 +13,7 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band): NEES means
-3.7 / 5.2 / 4.7 (position, velocity, attitude; 3 expected), 59 / 34 / 45 % of the epochs
+3.7 / 4.8 / 4.6 (position, velocity, attitude; 3 expected), 61 / 36 / 47 % of the epochs
 in band. What is left: the heading still grows overconfident late in the run with the
 odometer, and the tilt sits at about 1.4 times its variance (the undithered A/D and the
 vibration noise, which the filter does not model); the NHC and ZUPT sigmas are the
@@ -74,7 +74,7 @@ def test_nis_of_each_measurement_type_lies_in_the_chi_square_band(monte_carlo, n
 def test_nees_stays_within_two_and_a_half_times_its_dof(monte_carlo):
     # A weaker, passing bound that guards against regressions. The means were 17, 48, 27
     # (position, velocity, attitude) before the consider parameters, 7.2, 13.3, 10.8
-    # before the heading-frame reset, the channel delays and the wheel slips; now 3.7, 5.2, 4.7.
+    # before the heading-frame reset, the channel delays and the wheel slips; now 3.7, 4.8, 4.6.
     _, summary = monte_carlo
     cons = summary["aids"]["zupt+nhc+odo"]["consistency"]
     for block in mc.BLOCKS:
