@@ -362,3 +362,12 @@ def test_the_npz_log_navigates_like_the_csv(static_trial, tmp_path):
     a = json.loads((tmp_path / "imu.csv" / "metrics.json").read_text())
     b = json.loads((tmp_path / "imu.npz" / "metrics.json").read_text())
     assert b["final_error_m"] == pytest.approx(a["final_error_m"], rel=1e-4, abs=1e-4)
+
+
+@pytest.mark.parametrize("delay", ["0.1,0.2", "-0.01", "fast"])
+def test_bad_imu_delay_is_a_one_line_error(static_trial, tmp_path, capsys, delay):
+    args = ["nav", str(static_trial / "imu.csv"), "--imu-delay-s", delay, "--init-yaw-deg", "0",
+            "--out", str(tmp_path / "o")]  # fmt: skip
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "--imu-delay-s" in err and err.count("\n") == 1
