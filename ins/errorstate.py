@@ -272,6 +272,24 @@ _PATTERN = np.array(
 
 
 @numba.njit(cache=True)
+def sparse_left_mul(Phi, X, pattern, out):
+    """Set ``out = Phi X`` for a sparse (15, 15) ``Phi``; ``X`` and ``out`` (15, m).
+
+    Row i of ``Phi`` is non-zero only in the column ranges ``pattern[i, 0:2]`` and
+    ``pattern[i, 2:4]``.
+    """
+    for i in range(Phi.shape[0]):
+        lo1, hi1, lo2, hi2 = pattern[i, 0], pattern[i, 1], pattern[i, 2], pattern[i, 3]
+        for j in range(X.shape[1]):
+            s = 0.0
+            for k in range(lo1, hi1):
+                s += Phi[i, k] * X[k, j]
+            for k in range(lo2, hi2):
+                s += Phi[i, k] * X[k, j]
+            out[i, j] = s
+
+
+@numba.njit(cache=True)
 def propagate_covariance(P, F, C, dt, q_a, q_g, q_ba, tau_g, var_bg, pattern, A):
     """``P <- Phi P Phi^T + Qd`` in place, block-sparse; see the module docstring.
 
@@ -287,16 +305,7 @@ def propagate_covariance(P, F, C, dt, q_a, q_g, q_ba, tau_g, var_bg, pattern, A)
         F[i, i] += 1.0
     for i in range(3):
         F[BG + i, BG + i] = math.exp(-dt / tau_g[i])
-    # A = Phi P
-    for i in range(n):
-        lo1, hi1, lo2, hi2 = pattern[i, 0], pattern[i, 1], pattern[i, 2], pattern[i, 3]
-        for j in range(n):
-            s = 0.0
-            for k in range(lo1, hi1):
-                s += F[i, k] * P[k, j]
-            for k in range(lo2, hi2):
-                s += F[i, k] * P[k, j]
-            A[i, j] = s
+    sparse_left_mul(F, P, pattern, A)  # A = Phi P
     # P = A Phi^T (upper triangle, mirrored)
     for j in range(n):
         lo1, hi1, lo2, hi2 = pattern[j, 0], pattern[j, 1], pattern[j, 2], pattern[j, 3]
@@ -434,15 +443,7 @@ def consider_propagate(P, Phi, pxc, pcc, C, w, fd, dt, pattern, A):
     """
     n = N_STATES
     nc = pxc.shape[1]
-    for i in range(n):
-        lo1, hi1, lo2, hi2 = pattern[i, 0], pattern[i, 1], pattern[i, 2], pattern[i, 3]
-        for c in range(nc):
-            s = 0.0
-            for k in range(lo1, hi1):
-                s += Phi[i, k] * pxc[k, c]
-            for k in range(lo2, hi2):
-                s += Phi[i, k] * pxc[k, c]
-            A[i, c] = s
+    sparse_left_mul(Phi, pxc, pattern, A)  # A = Phi pxc
     # G rows 0-2: psi (gyro parameters 1-9), rows 3-5: dv (accelerometer parameters 10-18).
     G = np.zeros((6, nc))
     for r in range(3):
@@ -594,7 +595,6 @@ def schmidt_update(dx, P, pxc, pcc, y, H, hc, R, S_out, keep):
 def _update_c(P, pxc, pcc, x, bias, dx, y, H, hc, R, S, gate, vertical, P_save, pxc_save, keep):
     """One gated Schmidt update (:func:`schmidt_update`) and closed-loop correction; NIS."""
     m = y.shape[0]
-    dmove = np.empty(6)
     P_save[:, :] = P
     pxc_save[:, :] = pxc
     dx[:] = 0.0
@@ -604,28 +604,25 @@ def _update_c(P, pxc, pcc, x, bias, dx, y, H, hc, R, S, gate, vertical, P_save, 
         pxc[:, :] = pxc_save
         dx[:] = 0.0
         return -1.0 if nis < 0.0 else -nis
-    for i in range(6):
-        dmove[i] = -dx[i]
-    if vertical == 2:
-        dmove[2] = dmove[5] = 0.0
+    reset_frame(P, pxc, dx)
     correct(x, bias, dx, vertical)
-    reset_frame(P, pxc, dmove)
     return nis
 
 
 @numba.njit(cache=True)
-def reset_frame(P, pxc, dmove):
-    """Heading-frame reset after a correction that moved the estimate by ``dmove`` (6,).
+def reset_frame(P, pxc, dx):
+    """Heading-frame reset for the correction ``dx`` (15,), which moves the estimate by ``-dx``.
 
-    ``dmove`` = (position change NED m, velocity change NED m/s). ``P <- G P G^T``,
-    ``pxc <- G pxc`` with ``G = I + E``: E holds ``d_r x e_D`` in rows dr and
-    ``d_v x e_D`` in rows dv, column psi_D (module docstring).
+    With ``d`` the horizontal move of the position (``-dx[0:2]``, NED m) or the velocity
+    (``-dx[3:5]``, m/s): ``P <- G P G^T``, ``pxc <- G pxc`` with ``G = I + E``, E holding
+    ``d x e_D = (d_E, -d_N, 0)`` in the dr and dv rows, column psi_D (module docstring).
+    The vertical moves do not enter, so a held vertical channel needs no special case.
     """
     n = P.shape[0]
     nc = pxc.shape[1]
     yaw = PSI + 2
     for row in (DR, DV):
-        m0, m1 = dmove[row + 1], -dmove[row]  # d x e_D = (d_E, -d_N, 0)
+        m0, m1 = -dx[row + 1], dx[row]  # d x e_D with d = -dx
         for c in range(n):  # A = G P: rows of the block
             P[row, c] += m0 * P[yaw, c]
             P[row + 1, c] += m1 * P[yaw, c]

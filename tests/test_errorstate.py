@@ -322,7 +322,7 @@ def test_a_gyro_scale_factor_error_grows_the_heading_sigma_with_the_turned_angle
     assert out.sigma[-1, 6] < 1e-3 and out.sigma[-1, 7] < 1e-3
 
 
-# --- heading-frame reset and lever-arm consider terms ------------------------------------------
+# --- heading-frame reset ---------------------------------------------------------------------
 
 
 def test_reset_frame_is_the_congruence_with_the_reset_jacobian():
@@ -336,7 +336,7 @@ def test_reset_frame_is_the_congruence_with_the_reset_jacobian():
     G[0:3, 8] = np.cross(dmove[0:3], e_d)  # dr <- dr + (d_r x e_D) psi_D
     G[3:6, 8] = np.cross(dmove[3:6], e_d)  # dv <- dv + (d_v x e_D) psi_D
     P1, pxc1 = P.copy(), pxc.copy()
-    es.reset_frame(P1, pxc1, dmove)
+    es.reset_frame(P1, pxc1, np.r_[-dmove, np.zeros(9)])  # the correction dx moves by -dx
     assert np.allclose(P1, G @ P @ G.T, rtol=1e-12, atol=1e-15)
     assert np.allclose(pxc1, G @ pxc, rtol=1e-12, atol=1e-15)
 
@@ -350,7 +350,7 @@ def test_reset_frame_keeps_a_rotated_velocity_error_rotation_consistent():
     J[8] = 1.0
     J[3:6] = np.cross(v, [0.0, 0.0, 1.0])
     P = np.outer(J, J) * s**2
-    es.reset_frame(P, np.zeros((15, es.N_CONSIDER)), np.r_[np.zeros(3), d])
+    es.reset_frame(P, np.zeros((15, es.N_CONSIDER)), np.r_[np.zeros(3), -d, np.zeros(9)])
     J2 = J.copy()
     J2[3:6] = np.cross(v + d, [0.0, 0.0, 1.0])
     assert np.allclose(P, np.outer(J2, J2) * s**2, atol=1e-15)
