@@ -328,16 +328,15 @@ def _write_aiding_logs(out: Path, aux: dict[str, Any], paths: dict[str, str]) ->
 
 def _delay_arg(text: str) -> list[float]:
     """``--imu-delay-s``: one number or six comma-separated numbers (s)."""
+    from ins.pipeline import channel_delays
+
     try:
-        vals = [float(v) for v in str(text).split(",")]
+        return list(channel_delays([float(v) for v in str(text).split(",")]))
     except ValueError:
-        vals = []
-    if len(vals) not in (1, 6) or not all(np.isfinite(v) and v >= 0 for v in vals):
         raise ValueError(
             f"--imu-delay-s = {text!r}: expected one number >= 0 or six comma-separated "
             "(gyro x,y,z, accel x,y,z)"
-        )
-    return vals
+        ) from None
 
 
 def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:

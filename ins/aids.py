@@ -148,9 +148,7 @@ def sample_index(t_samples: ArrayLike, t_meas: ArrayLike, tol: float) -> tuple[A
 
 def gyro_sample_sigma(model: ImuErrorModel, dt: float) -> Array:
     """Std (3,) rad/s of the white noise in one gyro sample: the model's, else ``N/sqrt(dt)``."""
-    s = np.asarray(model.gyro_sample_sigma_rad_s, float)
-    n = np.asarray(model.gyro_noise_density_rad_s_rthz, float) / np.sqrt(dt)
-    return np.where(s > 0, s, n)
+    return np.asarray(model.sample_sigmas(dt)[0], float)
 
 
 def build_schedule(

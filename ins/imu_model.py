@@ -63,6 +63,21 @@ class ImuErrorModel:
                 raise ValueError(f"error_model.{f.name} = {v!r}: expected numbers >= 0")
             object.__setattr__(self, f.name, vals)
 
+    def sample_sigmas(self, dt: float) -> tuple[Triple, Triple]:
+        """Std of the white noise in one gyro (rad/s) and one accelerometer (m/s^2) sample.
+
+        The model's ``*_sample_sigma_*`` where given, else the density over ``sqrt(dt)``.
+        """
+        r = math.sqrt(dt)
+
+        def pick(sample: Triple, density: Triple) -> Triple:
+            return tuple(s if s > 0 else n / r for s, n in zip(sample, density, strict=True))  # type: ignore[return-value]
+
+        return (
+            pick(self.gyro_sample_sigma_rad_s, self.gyro_noise_density_rad_s_rthz),
+            pick(self.accel_sample_sigma_m_s2, self.accel_noise_density_m_s2_rthz),
+        )
+
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> ImuErrorModel:
         """Build from a mapping; unknown or missing keys are errors that name the key."""

@@ -209,10 +209,7 @@ def interpolated_noise(
     a = np.asarray(delay_s, dtype=float) / dt % 1.0
     r = np.zeros(6) if rho is None else np.clip(np.asarray(rho, dtype=float), -1.0, 1.0)
     k = np.sqrt((1.0 - a) ** 2 + a**2 + 2.0 * a * (1.0 - a) * r)
-    g = np.asarray(model.gyro_sample_sigma_rad_s, dtype=float)
-    f = np.asarray(model.accel_sample_sigma_m_s2, dtype=float)
-    g = np.where(g > 0, g, np.asarray(model.gyro_noise_density_rad_s_rthz) / np.sqrt(dt))
-    f = np.where(f > 0, f, np.asarray(model.accel_noise_density_m_s2_rthz) / np.sqrt(dt))
+    g, f = (np.asarray(x, dtype=float) for x in model.sample_sigmas(dt))
     return replace(
         model,
         gyro_sample_sigma_rad_s=tuple((g * k[:3]).tolist()),

@@ -421,6 +421,11 @@ def test_schedule_carries_the_consider_and_noise_terms(drive):
     # ... and the model's when it has one (a low-passed point sample).
     m2 = dataclasses.replace(MODEL, gyro_sample_sigma_rad_s=(1e-3, 2e-3, 3e-3))
     assert np.allclose(aids.gyro_sample_sigma(m2, DT), [1e-3, 2e-3, 3e-3])
+    m3 = dataclasses.replace(m2, accel_sample_sigma_m_s2=(0.0, 5e-3, 0.0))
+    g, a = m3.sample_sigmas(DT)
+    assert g == (1e-3, 2e-3, 3e-3)
+    assert np.allclose(a, [MODEL.accel_noise_density_m_s2_rthz[0] / np.sqrt(DT), 5e-3,
+                           MODEL.accel_noise_density_m_s2_rthz[2] / np.sqrt(DT)])  # fmt: skip
 
 
 # --- stops in the corners: the heading stays consistent (the heading-frame reset) -----------
