@@ -223,19 +223,24 @@ def _band(dof, runs, p=0.95):
     return chi2.ppf([(1 - p) / 2, (1 + p) / 2], dof * runs) / runs
 
 
-@pytest.mark.parametrize(
-    "block", [slice(0, 3), slice(3, 6), slice(6, 9)], ids=["pos", "vel", "att"]
-)
-def test_monte_carlo_nees_lies_in_the_chi_square_band(monte_carlo, block):
+def _nees_band_fraction(runs, block):
+    """Share of epochs whose run-averaged NEES of ``block`` is in the band, and its mean."""
     nees = []
-    for out, err in monte_carlo:
+    for out, err in runs:
         e = err[:, block]
         Pb = out.P[:, block, block]
         nees.append(np.einsum("ki,ki->k", e, np.linalg.solve(Pb, e[..., None])[..., 0]))
     avg = np.mean(nees, axis=0)
-    lo, hi = _band(3, len(monte_carlo))
-    frac = np.mean((avg >= lo) & (avg <= hi))
-    assert frac >= 0.9, (frac, avg.mean())
+    lo, hi = _band(block.stop - block.start, len(runs))
+    return np.mean((avg >= lo) & (avg <= hi)), avg.mean()
+
+
+@pytest.mark.parametrize(
+    "block", [slice(0, 3), slice(3, 6), slice(6, 9)], ids=["pos", "vel", "att"]
+)
+def test_monte_carlo_nees_lies_in_the_chi_square_band(monte_carlo, block):
+    frac, mean = _nees_band_fraction(monte_carlo, block)
+    assert frac >= 0.9, (frac, mean)
 
 
 @pytest.mark.parametrize("name", ["velocity", "zaru", "nhc", "odometer", "gnss"])
@@ -509,13 +514,5 @@ def test_stops_in_the_corners_keep_the_nees_in_the_chi_square_band(corner_mc, bl
     # Measured: mean NEES 3.9 / 3.1 / 3.1 / 0.6 (pos, vel, att, yaw), in band 1.00, 0.94,
     # 1.00, 1.00. Without the heading-frame reset (errorstate.reset_frame): 6.7 / 5.4 / 5.9
     # / 3.4, in band 0.31-0.50.
-    nees = []
-    for out, err in corner_mc:
-        e = err[:, block]
-        Pb = out.P[:, block, block]
-        nees.append(np.einsum("ki,ki->k", e, np.linalg.solve(Pb, e[..., None])[..., 0]))
-    avg = np.mean(nees, axis=0)
-    dof = block.stop - block.start
-    lo, hi = _band(dof, len(corner_mc))
-    frac = np.mean((avg >= lo) & (avg <= hi))
-    assert frac >= 0.9, (frac, avg.mean())
+    frac, mean = _nees_band_fraction(corner_mc, block)
+    assert frac >= 0.9, (frac, mean)
