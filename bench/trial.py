@@ -284,16 +284,22 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
     aids = parse_aids(scenario.nav.aids)
     aux: dict[str, Any] = {
         # The IMU channels are advanced by their delays in the pipeline (NavOptions).
-        # ZUPT and NHC sigmas: what the bench car does at rest and at its rear contact
-        # (bench.odometer.constraint_stats), as white noise at the sample rate; the NHC
-        # slip: the rear contact's lateral velocity per omega_z v_x (constraint_stats
-        # fits -0.011 s, which leaves 0.0006 m/s rms); the odometer slip: the driven rear
-        # wheels' extra speed per forward acceleration (odometer.slip_fit: 0.0015-0.0021 s
-        # on seeds 1-3).
+        # ZUPT sigma: the bench car's sway at rest (bench.odometer.constraint_stats) as
+        # white noise at the sample rate. NHC: applied every 0.4 s, longer than the rear
+        # contact's bounce (0.021 m/s rms, correlated over 0.15 s) and slip residual are
+        # correlated, so each update is nearly independent: vertical sigma 0.018 m/s (the
+        # bounce less what the filter's own velocity error explains of the innovations);
+        # lateral 0.015 m/s, far above the contact's 0.0006 m/s, because it also carries
+        # IMU errors the filter does not model (0.005 and 0.01 m/s made it overconfident).
+        # The NHC slip: the rear contact's lateral velocity per omega_z v_x
+        # (constraint_stats fits -0.011 s); the odometer slip: the driven rear wheels'
+        # extra speed per forward acceleration (odometer.slip_fit: 0.0015-0.0021 s on
+        # seeds 1-3).
         "aid_config": AidConfig(
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
             zupt_sigma_m_s=0.0015,
-            nhc_sigma_m_s=(0.035, 0.045),
+            nhc_sigma_m_s=(0.015, 0.018),
+            nhc_interval_s=0.4,
             nhc_slip_s=-0.011,
             odo_slip_s=0.0018,
         )
@@ -355,6 +361,7 @@ def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:
         "nhc_lever_b_m": list(cfg.nhc_lever_b),
         "zupt_sigma_m_s": cfg.zupt_sigma_m_s,
         "nhc_sigma_m_s": list(cfg.nhc_sigma_m_s),
+        "nhc_interval_s": cfg.nhc_interval_s,
         "nhc_slip_s": cfg.nhc_slip_s,
         "odo_slip_s": cfg.odo_slip_s,
     }
@@ -421,6 +428,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
             nhc_sigma_m_s=tuple(
                 float(v) for v in vehicle.get("nhc_sigma_m_s", default.nhc_sigma_m_s)
             ),
+            nhc_interval_s=float(vehicle.get("nhc_interval_s", default.nhc_interval_s)),
             nhc_slip_s=float(vehicle.get("nhc_slip_s", default.nhc_slip_s)),
             odo_slip_s=float(vehicle.get("odo_slip_s", default.odo_slip_s)),
         )

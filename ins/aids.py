@@ -70,16 +70,22 @@ class AidConfig:
     #: white noise of 0.0011-0.0015 m/s (bench.odometer.constraint_stats, still_white_m_s)
     zupt_sigma_m_s: float = 0.0015
     zaru_extra_rad_s: float = 1e-4  #: added in quadrature to the gyro sample noise: sway
-    #: lateral, vertical velocity of the NHC point, m/s, as white noise at the sample rate:
-    #: the bench car's rear contact (tyre slip 0.0054 m/s rms, correlated over ~1.6 s;
-    #: bounce 0.021 m/s rms) acts like white noise of 0.034 and 0.044 m/s
-    #: (bench.odometer.constraint_stats, nhc_*_white_m_s)
+    #: lateral, vertical velocity of the NHC point, m/s: applied at every sample, the white
+    #: equivalent of its error (the bench car's rear contact, slip not modelled: 0.034 and
+    #: 0.044 m/s, bench.odometer.constraint_stats, nhc_*_white_m_s); applied every
+    #: ``nhc_interval_s``, longer than the error is correlated, its rms (the bench's
+    #: settings are in bench.trial.aiding_data)
     nhc_sigma_m_s: tuple[float, float] = (0.035, 0.045)
     #: lateral tyre slip of the NHC point per lateral acceleration, s: its expected lateral
     #: velocity is ``nhc_slip_s * omega_z * v_x`` (the bench car: -0.011 s; 0 = off, the
     #: slip is then part of the lateral sigma above)
     nhc_slip_s: float = 0.0
     nhc_lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: IMU to rear-axle centre, m
+    #: time between NHC updates, s (0: every sample off a standstill). Bounce and slip are
+    #: correlated over 0.1-0.15 s: applied every sample their sigma must be the white
+    #: equivalent and the NIS comes out small; applied farther apart than that, the updates
+    #: are nearly independent and the sigma is the error's own rms.
+    nhc_interval_s: float = 0.0
     gate_p: float = 0.0  #: reject an update whose NIS has tail probability < gate_p (0: off)
     detector_window_s: float = 1.0
     detector_margin: float = 1.0
@@ -193,7 +199,12 @@ def build_schedule(
         s.zaru_flag[:] = still
         s.zaru_sigma = np.hypot(s.gyro_sigma, config.zaru_extra_rad_s)
     if "nhc" in names:
-        s.nhc_flag[:] = np.logical_not(s.vel_flag)
+        if not config.nhc_interval_s >= 0.0:
+            raise ValueError(
+                f"nhc_interval_s = {config.nhc_interval_s!r}: expected a number of seconds >= 0"
+            )
+        every = max(1, int(round(config.nhc_interval_s / dt)))
+        s.nhc_flag[:] = np.logical_not(s.vel_flag) & (np.arange(n) % every == 0)
         s.nhc_sigma = np.asarray(config.nhc_sigma_m_s, float)
         s.nhc_lever = np.asarray(config.nhc_lever_b, float)
         s.nhc_slip = np.array([float(config.nhc_slip_s)])

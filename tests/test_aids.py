@@ -324,6 +324,16 @@ def test_schedule_wiring(drive):
     assert s3.odo_slip[0] == 0.002 and s3.nhc_slip[0] == -0.01
     s, _ = aids.build_schedule("zupt+nhc", t, gyro, accel, MODEL, standstill=still)
     assert np.array_equal(s.zaru_flag, still) and np.array_equal(s.nhc_flag, ~still)
+    # NHC updates 4 samples apart, never at a standstill; a negative interval is an error.
+    spaced = aids.AidConfig(nhc_interval_s=4 * DT)
+    s4, _ = aids.build_schedule("zupt+nhc", t, gyro, accel, MODEL, standstill=still, config=spaced)
+    assert np.array_equal(
+        np.flatnonzero(s4.nhc_flag), np.flatnonzero(~still & (np.arange(n) % 4 == 0))
+    )
+    with pytest.raises(ValueError, match="nhc_interval_s = -1.0: expected"):
+        aids.build_schedule(
+            "nhc", t, gyro, accel, MODEL, config=aids.AidConfig(nhc_interval_s=-1.0)
+        )
     with pytest.raises(ValueError, match="'gnss' needs gnss"):
         aids.build_schedule("gnss", t, gyro, accel, MODEL)
     # The detector finds the designed stops on perfect samples plus the model's noise.
