@@ -29,6 +29,9 @@ from scipy.stats import chi2
 from ins.atomic import write_json
 
 BLOCKS = {"position": slice(0, 3), "velocity": slice(3, 6), "attitude": slice(6, 9)}
+#: a diagnostic beside the blocks: the velocity NEES in rotation-consistent coordinates
+#: (:func:`rotation_consistent_velocity`)
+VELOCITY_RC = "velocity_rotation_consistent"
 
 
 def truth_at(truth: Any, t: np.ndarray) -> np.ndarray:
@@ -52,8 +55,35 @@ def truth_at(truth: Any, t: np.ndarray) -> np.ndarray:
     return np.hstack([lla, v, q])
 
 
+def rotation_consistent_velocity(
+    v_hat_n: np.ndarray, v_n: np.ndarray, e: np.ndarray, P: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity error (3,) and its covariance (3, 3) with the heading error taken out.
+
+    ``e`` (>= 9,) and ``P`` the filter's error (``ins.errorstate.error_between``: additive
+    ``v_hat - v``, attitude error psi with ``C_true = R(psi) C_hat``) and covariance.
+    Returns ``v_hat - R_D(-psi_D) v``, the truth's velocity turned into the estimate's
+    heading, and ``T P T^T`` with ``T = I + (e_D x v_hat)`` in the psi_D column, its first
+    order. The two differ from the additive error only at second order: by ``v psi_D^2/2``
+    along the track, which is 0.03 m/s after the paper IMU's 7 deg of heading drift and
+    which a linear filter cannot carry. The filter's heading-frame reset keeps its
+    covariance in these coordinates (``ins.errorstate.reset_frame``).
+    """
+    psi = float(e[8])
+    c, s = np.cos(psi), np.sin(psi)
+    v = np.asarray(v_n, float)
+    turned = np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
+    T = np.zeros((3, P.shape[0]))
+    T[:, 3:6] = np.eye(3)
+    T[0, 8], T[1, 8] = -v_hat_n[1], v_hat_n[0]
+    return np.asarray(v_hat_n, float) - turned, T @ P @ T.T
+
+
 def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
-    """Per-epoch NEES of the position, velocity and attitude blocks (epochs ``stride`` apart)."""
+    """Per-epoch NEES of the position, velocity and attitude blocks (epochs ``stride`` apart).
+
+    Also the diagnostic :data:`VELOCITY_RC` (:func:`rotation_consistent_velocity`).
+    """
     from ins import errorstate
 
     res = run.extras["result"]
@@ -63,13 +93,15 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
     truth = bench.truth
     idx = np.flatnonzero(sol.t >= run.t_start - 1e-9)[::stride]
     x_truth = truth_at(truth, sol.t[idx])
-    out = {name: np.empty(len(idx)) for name in BLOCKS}
+    out = {name: np.empty(len(idx)) for name in (*BLOCKS, VELOCITY_RC)}
     states = sol.states
     for j, i in enumerate(idx):
         e = errorstate.error_between(states[i], np.zeros(6), x_truth[j], np.zeros(6))
         for name, sl in BLOCKS.items():
             P = res.P[i][sl, sl]
             out[name][j] = float(e[sl] @ np.linalg.solve(P, e[sl]))
+        ev, Pv = rotation_consistent_velocity(states[i][3:6], x_truth[j][3:6], e, res.P[i][:9, :9])
+        out[VELOCITY_RC][j] = float(ev @ np.linalg.solve(Pv, ev))
     out["t"] = sol.t[idx]
     return out
 
@@ -192,7 +224,8 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
         if "nees" in results[0]["aids"][aids]:
             n = min(len(r["aids"][aids]["nees"]["t"]) for r in results)
             cons: dict[str, Any] = {}
-            for block in BLOCKS:
+            blocks = [b for b in (*BLOCKS, VELOCITY_RC) if b in results[0]["aids"][aids]["nees"]]
+            for block in blocks:
                 avg = np.mean([r["aids"][aids]["nees"][block][:n] for r in results], axis=0)
                 cons[block] = {"mean": float(np.mean(avg)),
                                "band_fraction": band_fraction(avg, 3, len(results), p)}

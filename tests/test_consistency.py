@@ -13,12 +13,14 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band): NEES means
-3.7 / 4.8 / 4.6 (position, velocity, attitude; 3 expected), 61 / 36 / 47 % of the epochs
-in band. What is left: the heading still grows overconfident late in the run with the
-odometer, and the tilt sits at about 1.4 times its variance (the undithered A/D and the
-vibration noise, which the filter does not model); the NHC and ZUPT sigmas are the
-equivalent white noise of the car's correlated constraint errors (bounce, sway), which
-keeps the NEES honest but makes their NIS small.
+3.5 / 4.7 / 4.5 (position, velocity, attitude; 3 expected), 75 / 37 / 43 % of the epochs
+in band; NIS means ZUPT 0.40 (3), ZARU 2.86 (3), NHC 1.21 (2), odometer 0.87 (1). What is
+left: the heading still grows overconfident late in the run with the odometer, and 4 of
+its 7.9 deg rms are common to all seeds; the additive velocity error carries the second
+order v psi^2/2 of that heading (rotation-consistent, the velocity NEES is 2.2); the tilt
+sits at about 1.4 times its variance (the undithered A/D and the vibration noise, which
+the filter does not model); the ZUPT sigma is the white equivalent of the sway, which keeps
+the NEES honest but makes its NIS small.
 """
 
 import pytest
@@ -74,7 +76,8 @@ def test_nis_of_each_measurement_type_lies_in_the_chi_square_band(monte_carlo, n
 def test_nees_stays_within_two_and_a_half_times_its_dof(monte_carlo):
     # A weaker, passing bound that guards against regressions. The means were 17, 48, 27
     # (position, velocity, attitude) before the consider parameters, 7.2, 13.3, 10.8
-    # before the heading-frame reset, the channel delays and the wheel slips; now 3.7, 4.8, 4.6.
+    # before the heading-frame reset, the channel delays and the wheel slips; 3.7, 4.8, 4.6
+    # before the NHC spacing; now 3.5, 4.7, 4.5.
     _, summary = monte_carlo
     cons = summary["aids"]["zupt+nhc+odo"]["consistency"]
     for block in mc.BLOCKS:
