@@ -69,10 +69,9 @@ def rotation_consistent_velocity(
     which a linear filter cannot carry. The filter's heading-frame reset keeps its
     covariance in these coordinates (``ins.errorstate.reset_frame``).
     """
-    psi = float(e[8])
-    c, s = np.cos(psi), np.sin(psi)
-    v = np.asarray(v_n, float)
-    turned = np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
+    from ins.attitude import dcm_from_rotvec
+
+    turned = dcm_from_rotvec([0.0, 0.0, -float(e[8])]) @ np.asarray(v_n, float)
     T = np.zeros((3, P.shape[0]))
     T[:, 3:6] = np.eye(3)
     T[0, 8], T[1, 8] = -v_hat_n[1], v_hat_n[0]
@@ -224,8 +223,7 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
         if "nees" in results[0]["aids"][aids]:
             n = min(len(r["aids"][aids]["nees"]["t"]) for r in results)
             cons: dict[str, Any] = {}
-            blocks = [b for b in (*BLOCKS, VELOCITY_RC) if b in results[0]["aids"][aids]["nees"]]
-            for block in blocks:
+            for block in (*BLOCKS, VELOCITY_RC):
                 avg = np.mean([r["aids"][aids]["nees"][block][:n] for r in results], axis=0)
                 cons[block] = {"mean": float(np.mean(avg)),
                                "band_fraction": band_fraction(avg, 3, len(results), p)}

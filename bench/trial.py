@@ -345,6 +345,11 @@ def _delay_arg(text: str) -> list[float]:
         ) from None
 
 
+#: the AidConfig fields imu.json's "vehicle" block carries (besides the NHC lever arm),
+#: written by the trial and read back by ``insbench nav``
+VEHICLE_KEYS = ("zupt_sigma_m_s", "nhc_sigma_m_s", "nhc_interval_s", "nhc_slip_s", "odo_slip_s")
+
+
 def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:
     """Record in imu.json the samples' group delay, the IMU's surveyed start and the NHC arm."""
     import json
@@ -357,13 +362,9 @@ def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:
         "alt_m": float(lla0[2]),
         "note": "the IMU at the start mark (surveyed), the default initial position of nav",
     }
-    meta["vehicle"] = {
-        "nhc_lever_b_m": list(cfg.nhc_lever_b),
-        "zupt_sigma_m_s": cfg.zupt_sigma_m_s,
-        "nhc_sigma_m_s": list(cfg.nhc_sigma_m_s),
-        "nhc_interval_s": cfg.nhc_interval_s,
-        "nhc_slip_s": cfg.nhc_slip_s,
-        "odo_slip_s": cfg.odo_slip_s,
+    values = {k: getattr(cfg, k) for k in VEHICLE_KEYS}
+    meta["vehicle"] = {"nhc_lever_b_m": list(cfg.nhc_lever_b)} | {
+        k: list(v) if isinstance(v, tuple) else v for k, v in values.items()
     }
     write_json(path, meta)
 
@@ -421,16 +422,13 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     if vehicle:
         from ins.aids import AidConfig
 
-        default = AidConfig()
         aux["aid_config"] = AidConfig(
             nhc_lever_b=tuple(float(v) for v in vehicle.get("nhc_lever_b_m", (0.0, 0.0, 0.0))),
-            zupt_sigma_m_s=float(vehicle.get("zupt_sigma_m_s", default.zupt_sigma_m_s)),
-            nhc_sigma_m_s=tuple(
-                float(v) for v in vehicle.get("nhc_sigma_m_s", default.nhc_sigma_m_s)
-            ),
-            nhc_interval_s=float(vehicle.get("nhc_interval_s", default.nhc_interval_s)),
-            nhc_slip_s=float(vehicle.get("nhc_slip_s", default.nhc_slip_s)),
-            odo_slip_s=float(vehicle.get("odo_slip_s", default.odo_slip_s)),
+            **{
+                k: (tuple(float(x) for x in v) if isinstance(v, list) else float(v))
+                for k, v in vehicle.items()
+                if k in VEHICLE_KEYS
+            },
         )
     run = pipeline.navigate(
         log.t,
