@@ -495,6 +495,14 @@ def run(
     innovations.csv), ``"predicted_twodrms_m"`` (at the end of the run), ``"result"`` (the
     :class:`NavResult`) and ``"nis"`` (per measurement type: count, mean NIS, dim).
     """  # fmt: skip
+    if alignment is not None and not alignment.usable:
+        # A linearised filter does not survive an attitude this far off (measured: the paper
+        # IMU's gyrocompass yaw sigma is 11215 deg, and the run goes to NaN within seconds).
+        raise ValueError(
+            f"aids = {options.aids!r}: the {alignment.method} alignment is unusable "
+            f"({alignment.reason}); give a known initial yaw (insbench nav --init-yaw-deg, "
+            "scenario nav.yaw = \"heading\") or use aids = none"
+        )
     if alignment is not None:
         rpy_sigma = alignment.sigma_rpy
     else:  # attitude given (the bench's truth alignment)

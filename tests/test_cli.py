@@ -119,6 +119,18 @@ def test_nav_without_heading_gyrocompasses_and_reports_it_unusable(static_trial,
     assert m["alignment"]["sigma_yaw_deg"] > 90.0
 
 
+def test_aided_nav_after_unusable_gyrocompass_is_refused(static_trial, tmp_path, capsys):
+    # Gyrocompassing the paper's gyros gives a yaw sigma of thousands of degrees: an aided
+    # (linearised) filter started there goes to NaN. The CLI refuses, naming the way out.
+    args = ["nav", str(static_trial / "imu.csv"), "--out", str(tmp_path), "--aids", "zupt"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "unusable" in err and "--init-yaw-deg" in err
+    assert not (tmp_path / "nav.csv").exists()
+    assert main([*args, "--init-yaw-deg", "0"]) == 0
+    assert (tmp_path / "nav.csv").exists()
+
+
 @pytest.mark.parametrize(
     "args, needle",
     [
