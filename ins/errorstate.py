@@ -73,6 +73,21 @@ tilt is observable through gravity, and at a ZUPT after an unaided leg (metres p
 of velocity correction) the first-order reset of the tilt columns is far off (measured:
 tilt NEES 20-100).
 
+Heading mode. A yaw rotation of the whole solution, ``dv = e_D x v^``, ``psi = -e_D``
+(``N``, with ``dr = e_D x r^``), is unobservable for every aid but GNSS and the mark (and,
+negligibly, through the Earth rate): each body-velocity H has ``H N = 0`` exactly, and
+:func:`reset_frame` carries N through the corrections. The propagation must carry it too,
+``Phi N_k = N_k+1``, which needs ``F_vpsi = [f_n x]`` with the specific force that moved
+``v^`` over the step. The filter loop therefore takes ``f_n`` from the step itself
+(:data:`ins.strapdown.MEM_DV_N`), not ``C_nb f_b`` at the step's start (:func:`fill_F`,
+which is the exact Jacobian at that point and what the tests check): within a 20 Hz
+interval a corner turns the car by up to 0.4 deg, and that difference alone leaked heading
+information into every step. Measured on ``triangle-3-stops`` (30 seeds, zupt+nhc+odo):
+with ``C_nb f_b`` the heading sigma stopped at 4.4 deg while the error grew to 7.9 deg rms
+(yaw NEES 3.2 of 1 at the end); with the step's f_n the sigma grows to 7.6 deg over an
+error of 6.4 deg, and the position NEES went from 3.5 to 2.8 (75 to 100 % of the epochs in
+the 95 % band).
+
 Lever arms (NHC, odometer): ``omega x l`` uses the rate at the state's time, the point
 sample itself, or for interval means ``1.5 w_k - 0.5 w_(k-1)``. The gyro scale-factor and
 misalignment errors this term carries are left out of the consider columns: tried, they
@@ -116,6 +131,7 @@ from ins.measurements import (
 from ins.strapdown import (
     KIND_POINT,
     KINDS,
+    MEM_DV_N,
     VERTICAL_MODES,
     gravity_jit,
     new_memory,
@@ -151,6 +167,17 @@ def gravity_partials(lat: float, h: float) -> tuple[float, float]:
     dcorr_ds2 = 4.0 * _F * h / _A
     dcorr_dh = -2.0 / _A * (1.0 + _F + _M - 2.0 * _F * s2) + 6.0 * h / _A**2
     return 2.0 * s * c * (dg0 * corr + g0 * dcorr_ds2), g0 * dcorr_dh
+
+
+@numba.njit(cache=True, inline="always")
+def fill_f_vpsi(F, fn0, fn1, fn2):
+    """Write ``F_vpsi = [f_n x]`` into F (15, 15) for the n-frame specific force f_n."""
+    F[DV + 0, PSI + 1] = -fn2
+    F[DV + 0, PSI + 2] = fn1
+    F[DV + 1, PSI + 0] = fn2
+    F[DV + 1, PSI + 2] = -fn0
+    F[DV + 2, PSI + 0] = -fn1
+    F[DV + 2, PSI + 1] = fn0
 
 
 @numba.njit(cache=True)
@@ -229,12 +256,7 @@ def fill_F(F, x, C, f_b, tau_g, vertical, k1, k2):  # noqa: C901
     fn0 = C[0, 0] * f_b[0] + C[0, 1] * f_b[1] + C[0, 2] * f_b[2]
     fn1 = C[1, 0] * f_b[0] + C[1, 1] * f_b[1] + C[1, 2] * f_b[2]
     fn2 = C[2, 0] * f_b[0] + C[2, 1] * f_b[1] + C[2, 2] * f_b[2]
-    F[DV + 0, PSI + 1] = -fn2
-    F[DV + 0, PSI + 2] = fn1
-    F[DV + 1, PSI + 0] = fn2
-    F[DV + 1, PSI + 2] = -fn0
-    F[DV + 2, PSI + 0] = -fn1
-    F[DV + 2, PSI + 1] = fn0
+    fill_f_vpsi(F, fn0, fn1, fn2)
     # F_psipsi = -[omega_in x]
     i0, i1, i2 = wie[0] + wen[0], wie[1] + wen[1], wie[2] + wen[2]
     F[PSI + 0, PSI + 1] = i2
@@ -728,6 +750,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         dcm_jit(x, C)
         fill_F(F, x, C, f, tau_g, vertical, k1, k2)
         if step(x, mem, w, f, dt, kind, vertical, h_ref, k1, k2):
+            # F_vpsi = [f_n x] with the specific force the step actually applied (module
+            # docstring, "Heading mode"): C_nb f_b at the step's start misses the turn
+            # within the interval.
+            fill_f_vpsi(F, mem[MEM_DV_N] / dt, mem[MEM_DV_N + 1] / dt, mem[MEM_DV_N + 2] / dt)
             propagate_covariance(P, F, C, dt, q_a, q_g, q_ba, tau_g, var_bg, _PATTERN, A)
             if vertical == 2:
                 for j in range(N_STATES):

@@ -53,12 +53,14 @@ The numba kernel :func:`step` works in place on
 
 * state ``x`` (10,) float64: ``[lat, lon, alt, v_N, v_E, v_D, q_w, q_x, q_y, q_z]``
   (rad, rad, m, m/s, ``q_nb`` scalar first) - indices ``LAT`` ... ``QZ``;
-* memory ``mem`` (21,) float64, zeros at start (:func:`new_memory`):
+* memory ``mem`` (24,) float64, zeros at start (:func:`new_memory`):
   ``mem[0:3]`` previous dtheta (rad), ``mem[3:6]`` previous dv (m/s),
   ``mem[6:9]`` previous gyro sample (rad/s), ``mem[9:12]`` previous accel sample
   (m/s^2), ``mem[12]`` = 1 once a previous increment exists, ``mem[13]`` = 1 once a
   previous point sample exists, ``mem[14:17]``/``mem[17:20]`` the gyro/accel sample
-  before that, ``mem[20]`` = 1 once it exists. Zero ``mem[12]`` to drop the
+  before that, ``mem[20]`` = 1 once it exists, ``mem[21:24]`` the last step's
+  specific-force velocity increment in the n frame (m/s; what the step added to ``v_n``
+  besides gravity, Coriolis and the vertical damping). Zero ``mem[12]`` to drop the
   coning/sculling memory (e.g. after a gap); zero ``mem[13]`` to restart a
   point-sample stream (the next sample then only starts it).
 """
@@ -80,8 +82,8 @@ LAT, LON, ALT, VN, VE, VD, QW, QX, QY, QZ = range(10)
 STATE_SIZE = 10
 #: Memory layout (see the module docstring).
 MEM_DTHETA, MEM_DV, MEM_GYRO, MEM_ACCEL, MEM_HAVE_INC, MEM_HAVE_SAMPLE = 0, 3, 6, 9, 12, 13
-MEM_GYRO2, MEM_ACCEL2, MEM_HAVE_SAMPLE2 = 14, 17, 20
-MEM_SIZE = 21
+MEM_GYRO2, MEM_ACCEL2, MEM_HAVE_SAMPLE2, MEM_DV_N = 14, 17, 20, 21
+MEM_SIZE = 24
 #: Sample kinds.
 KIND_INTERVAL_MEAN, KIND_POINT = 0, 1
 KINDS = {"interval_mean": KIND_INTERVAL_MEAN, "point": KIND_POINT}
@@ -149,7 +151,7 @@ def step(x, mem, omega_ib_b, f_b, dt, kind, vertical, h_ref, k1, k2):  # noqa: C
     of the step, ``dt`` (s) the interval since the previous stamp, ``kind`` 0
     (interval_mean) or 1 (point), ``vertical`` 0/1/2 (free/damped/hold), ``h_ref`` (m)
     the reference height, ``k1`` (1/s), ``k2`` (1/s^2) the damping gains (ignored unless
-    damped). ``mem`` (21,) is updated. Returns False (and only stores the sample) for the
+    damped). ``mem`` (24,) is updated. Returns False (and only stores the sample) for the
     first point sample, which starts the stream; True when ``x`` was advanced.
     """
     w0, w1, w2 = omega_ib_b[0], omega_ib_b[1], omega_ib_b[2]
@@ -260,6 +262,7 @@ def step(x, mem, omega_ib_b, f_b, dt, kind, vertical, h_ref, k1, k2):  # noqa: C
     else:
         x[2] = h - dt * vd_m
     x[3], x[4], x[5] = nvn, nve, nvd
+    mem[21], mem[22], mem[23] = n0 - 0.5 * h0, n1 - 0.5 * h1, n2 - 0.5 * h2
     # Attitude: q(-zeta) * q_nb * q(phi).
     e0_, e1_, e2_, e3_ = _rotvec_quat(-z0, -z1, -z2)
     f0_, f1_, f2_, f3_ = _rotvec_quat(ph0, ph1, ph2)
@@ -274,7 +277,7 @@ def step(x, mem, omega_ib_b, f_b, dt, kind, vertical, h_ref, k1, k2):  # noqa: C
 def run(x, mem, t_prev, t, gyro, accel, kind, vertical, h_ref, k1, k2, out):
     """Integrate a block of samples in place; numba whole-log loop.
 
-    ``x`` (10,) and ``mem`` (21,) as for :func:`step`; ``t_prev`` the stamp of the state
+    ``x`` (10,) and ``mem`` (24,) as for :func:`step`; ``t_prev`` the stamp of the state
     (or of the previous sample); ``t`` (n,), ``gyro``/``accel`` (n, 3); ``h_ref`` (n,)
     the reference height per sample; ``out`` (n, 10) receives the state after every
     advancing step. Returns the number of rows written.
@@ -289,7 +292,7 @@ def run(x, mem, t_prev, t, gyro, accel, kind, vertical, h_ref, k1, k2, out):
 
 
 def new_memory() -> Array:
-    """Zeroed kernel memory, shape (21,)."""
+    """Zeroed kernel memory, shape (24,)."""
     return np.zeros(MEM_SIZE)
 
 

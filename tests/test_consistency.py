@@ -47,7 +47,7 @@ NOT_YET = pytest.mark.xfail(strict=True, reason="not yet consistent on the bench
 @pytest.mark.parametrize(
     "block",
     [
-        pytest.param("position", marks=NOT_YET),
+        "position",
         pytest.param("velocity", marks=NOT_YET),
         pytest.param("attitude", marks=NOT_YET),
     ],

@@ -322,6 +322,36 @@ def test_a_gyro_scale_factor_error_grows_the_heading_sigma_with_the_turned_angle
     assert out.sigma[-1, 6] < 1e-3 and out.sigma[-1, 7] < 1e-3
 
 
+def test_propagation_carries_the_heading_mode_and_gains_no_heading_information():
+    # A car on a constant circle (4 m/s, 0.3 rad/s) with next to no noise. A yaw rotation
+    # of the whole solution, N = (dv = e_D x v^, psi = -e_D), is unobservable: the
+    # information along it, N^T P^-1 N (dr marginalised), must not grow in propagation
+    # (Phi N_k = N_k+1). Only the Earth and transport rates may add a trace (measured 9e-6
+    # per step). With F_vpsi from C_nb f_b at the step's start, it grew 2.2e-4 per step:
+    # a 20 Hz interval turns the car by 0.86 deg here.
+    from ins.imu_model import ImuErrorModel
+
+    z3 = (0.0, 0.0, 0.0)
+    model = ImuErrorModel((1e-9,) * 3, z3, z3, (300.0,) * 3, (1e-9,) * 3, z3, z3, (300.0,) * 3)
+    noise = es.FilterNoise.from_error_model(model, floor=(1e-9, 1e-9))
+    u, rate, n, dt = 4.0, 0.3, 400, 0.05
+    x0 = sd.initial_state(0.6, 0.2, 10.0, [u, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+    g = float(earth.gravity(0.6, 10.0))
+    t = np.arange(1, n + 1) * dt
+    gyro = np.tile([0.0, 0.0, rate], (n, 1))
+    accel = np.tile([0.0, u * rate, -g], (n, 1))
+    P0 = np.diag(np.r_[np.full(3, 1e-4), np.full(3, 1e-6), 1e-8, 1e-8, 4e-4, np.full(6, 1e-12)])
+    flt = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="hold")
+    out = flt.run(t, gyro, accel, es.Schedule(n), record_cov=True)
+    e_d = np.array([0.0, 0.0, 1.0])
+    info = np.empty(n)
+    for k in range(n):
+        N = np.r_[np.cross(e_d, out.x[k, 3:6]), -e_d, np.zeros(6)]
+        info[k] = N @ np.linalg.solve(out.P[k][3:, 3:], N)
+    assert np.max(info[1:] / info[:-1]) < 1.0 + 3e-5
+    assert info[-1] / info[0] < 1.002  # 400 steps, nearly a full turn
+
+
 # --- heading-frame reset ---------------------------------------------------------------------
 
 

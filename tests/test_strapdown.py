@@ -323,3 +323,23 @@ def test_input_checks():
     sol = sd.integrate(t, g, f, LAT, LON, ALT, np.zeros(3), q, kind="point")
     assert sol.t[0] == t[0] and len(sol) == 10
     assert sol.rpy.shape == (10, 3)
+
+
+def test_step_exports_its_specific_force_increment():
+    # A level IMU turning at a constant rate r about z with a constant body specific force:
+    # the n-frame increment over one interval is the integral of R_z(r t) f_b (analytic).
+    # The step's memory holds it (mem[MEM_DV_N:+3]), and it is what moved v_n besides
+    # gravity and Coriolis (the filter's F_vpsi uses it, ins.errorstate "Heading mode").
+    r, dt = 0.5, DT
+    f_b = np.array([1.0, 2.0, -9.8])
+    x = sd.initial_state(LAT, LON, ALT, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+    mem = sd.new_memory()
+    v0 = x[3:6].copy()
+    assert sd.step(x, mem, np.array([0.0, 0.0, r]), f_b, dt, sd.KIND_INTERVAL_MEAN,
+                   sd.VERTICAL_FREE, 0.0, 0.0, 0.0)  # fmt: skip
+    s, c = np.sin(r * dt), np.cos(r * dt)
+    integral = np.array([[s, c - 1.0, 0.0], [1.0 - c, s, 0.0], [0.0, 0.0, r * dt]]) / r
+    dv_n = mem[sd.MEM_DV_N : sd.MEM_DV_N + 3]
+    np.testing.assert_allclose(dv_n, integral @ f_b, rtol=0, atol=2e-6)  # Earth rate: 1e-6
+    g = float(earth.gravity(LAT, ALT))
+    np.testing.assert_allclose(x[3:6] - v0 - dv_n, [0.0, 0.0, g * dt], rtol=0, atol=1e-6)
