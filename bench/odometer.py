@@ -161,7 +161,8 @@ def constraint_stats(truth, rate_hz: float = 20.0, lever_b=REAR_CONTACT_LEVER_B)
     and the lateral and vertical velocity of the NHC point ``lever_b`` while driving
     (tyre slip, bounce), each as rms and as :func:`equivalent_white_sigma` (the ZUPT/NHC
     measurement sigma of a filter that applies them at every sample); and the lateral slip
-    per ``omega_z v_x`` (s), least squares, with the rms it leaves.
+    per ``omega_z v_x`` (s), least squares, with the rms it leaves; and
+    ``nhc_vertical_fit_m_s`` (a, b): the vertical rms as ``a + b speed`` (bounce).
     """
     from ins.attitude import dcm_from_quat
 
@@ -180,6 +181,21 @@ def constraint_stats(truth, rate_hz: float = 20.0, lever_b=REAR_CONTACT_LEVER_B)
     for i, name in ((1, "lateral"), (2, "vertical")):
         out[f"nhc_{name}_rms_m_s"] = float(np.sqrt(np.mean(v_b[moving, i] ** 2)))
         out[f"nhc_{name}_white_m_s"] = equivalent_white_sigma(v_b[moving, i], dt)
+    # Bounce grows with speed: the vertical rms per 0.5 m/s speed bin, fitted by a + b
+    # speed (weighted by the bin counts; the filter's nhc_sigma_m_s[1], nhc_sigma_per_speed[1]).
+    edges = np.arange(0.0, float(speed.max()) + 0.5, 0.5)
+    rows = []
+    for lo in edges:
+        w = moving & (speed >= lo) & (speed < lo + 0.5)
+        if w.sum() >= 10:
+            rows.append((w.sum(), speed[w].mean(), np.sqrt(np.mean(v_b[w, 2] ** 2))))
+    if len(rows) >= 2:
+        cnt, sp, rms = (np.array(c) for c in zip(*rows, strict=True))
+        A = np.column_stack([np.ones_like(sp), sp]) * np.sqrt(cnt)[:, None]
+        coef, *_ = np.linalg.lstsq(A, rms * np.sqrt(cnt), rcond=None)
+        out["nhc_vertical_fit_m_s"] = [float(coef[0]), float(coef[1])]
+    else:
+        out["nhc_vertical_fit_m_s"] = [float("nan"), float("nan")]
     # Tyre slip: the lateral velocity of the NHC point per omega_z v_x (least squares; the
     # filter's nhc_slip_s), and what remains of it.
     x = truth.omega_nb_b[::step, 2] * np.einsum("nji,nj->ni", C, v_n)[:, 0]

@@ -287,10 +287,11 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # ZUPT sigma: the bench car's sway at rest (bench.odometer.constraint_stats) as
         # white noise at the sample rate. NHC: applied every 0.4 s, longer than the rear
         # contact's bounce (0.021 m/s rms, correlated over 0.15 s) and slip residual are
-        # correlated, so each update is nearly independent: vertical sigma 0.018 m/s (the
-        # bounce less what the filter's own velocity error explains of the innovations);
-        # lateral 0.015 m/s, far above the contact's 0.0006 m/s, because it also carries
-        # IMU errors the filter does not model (0.005 and 0.01 m/s made it overconfident).
+        # correlated, so each update is nearly independent. Vertical: the bounce grows with
+        # speed, 0.0055 + 0.006 |v_x| m/s (constraint_stats' nhc_vertical_fit_m_s, seeds
+        # 1-3: a 0.0042-0.0067, b 0.0055-0.0062); lateral 0.015 m/s, far above the
+        # contact's 0.0006 m/s, because it also carries IMU errors the filter does not
+        # model (0.005 and 0.01 m/s made it overconfident).
         # The NHC slip: the rear contact's lateral velocity per omega_z v_x
         # (constraint_stats fits -0.011 s); the odometer slip: the driven rear wheels'
         # extra speed per forward acceleration (odometer.slip_fit: 0.0015-0.0021 s on
@@ -298,7 +299,8 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         "aid_config": AidConfig(
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
             zupt_sigma_m_s=0.0015,
-            nhc_sigma_m_s=(0.015, 0.018),
+            nhc_sigma_m_s=(0.015, 0.0055),
+            nhc_sigma_per_speed=(0.0, 0.006),
             nhc_interval_s=0.4,
             nhc_slip_s=-0.011,
             odo_slip_s=0.0018,
@@ -347,7 +349,10 @@ def _delay_arg(text: str) -> list[float]:
 
 #: the AidConfig fields imu.json's "vehicle" block carries (besides the NHC lever arm),
 #: written by the trial and read back by ``insbench nav``
-VEHICLE_KEYS = ("zupt_sigma_m_s", "nhc_sigma_m_s", "nhc_interval_s", "nhc_slip_s", "odo_slip_s")
+VEHICLE_KEYS = (
+    "zupt_sigma_m_s", "nhc_sigma_m_s", "nhc_sigma_per_speed", "nhc_interval_s", "nhc_slip_s",
+    "odo_slip_s",
+)  # fmt: skip
 
 
 def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:

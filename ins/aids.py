@@ -76,6 +76,10 @@ class AidConfig:
     #: ``nhc_interval_s``, longer than the error is correlated, its rms (the bench's
     #: settings are in bench.trial.aiding_data)
     nhc_sigma_m_s: tuple[float, float] = (0.035, 0.045)
+    #: growth of those sigmas with the forward speed, (m/s) per (m/s): road-induced bounce
+    #: grows with speed (the bench car's vertical error: 0.009 m/s rms below 0.5 m/s, 0.026
+    #: at 3-4 m/s). The sigma is ``nhc_sigma_m_s + nhc_sigma_per_speed |v_x|`` (0 = constant)
+    nhc_sigma_per_speed: tuple[float, float] = (0.0, 0.0)
     #: lateral tyre slip of the NHC point per lateral acceleration, s: its expected lateral
     #: velocity is ``nhc_slip_s * omega_z * v_x`` (the bench car: -0.011 s; 0 = off, the
     #: slip is then part of the lateral sigma above)
@@ -206,6 +210,11 @@ def build_schedule(
         every = max(1, int(round(config.nhc_interval_s / dt)))
         s.nhc_flag[:] = np.logical_not(s.vel_flag) & (np.arange(n) % every == 0)
         s.nhc_sigma = np.asarray(config.nhc_sigma_m_s, float)
+        s.nhc_sigma_speed = np.asarray(config.nhc_sigma_per_speed, float)
+        if s.nhc_sigma_speed.shape != (2,) or np.any(~(s.nhc_sigma_speed >= 0.0)):
+            raise ValueError(
+                f"nhc_sigma_per_speed = {config.nhc_sigma_per_speed!r}: expected two numbers >= 0"
+            )
         s.nhc_lever = np.asarray(config.nhc_lever_b, float)
         s.nhc_slip = np.array([float(config.nhc_slip_s)])
     tol = 0.5 * dt

@@ -677,7 +677,8 @@ def _log(k, code, y, S, nis, n_log, log_k, log_type, log_y, log_s, log_nis):
 def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     x, mem, bias, P, pxc, pcc, t_prev, t, gyro, accel, kind, vertical, h_ref, k1, k2,
     q_a, q_g, q_ba, tau_g, var_bg, hold_var,
-    vel_flag, vel_z, vel_sigma, zaru_flag, zaru_sigma, nhc_flag, nhc_z, nhc_sigma, nhc_lever,
+    vel_flag, vel_z, vel_sigma, zaru_flag, zaru_sigma, nhc_flag, nhc_z, nhc_sigma, nhc_sigma_speed,
+    nhc_lever,
     nhc_slip, gyro_sigma,
     odo_flag, odo_z, odo_sigma, odo_lever, odo_mean, odo_scale, odo_slip, gnss_flag, gnss_lla,
     gnss_sigma,
@@ -726,6 +727,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     z1 = np.empty(1)
     z2 = np.empty(2)
     s1 = np.empty(1)
+    s2 = np.empty(2)
     n_log = 0
     fwd_prev = np.nan  # forward speed at the odometer point after the previous sample
     # Lever-arm terms omega x l need the rate at the state's time: a point sample is that
@@ -794,9 +796,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
             )
             z2[1] = nhc_z[k, 1]
-            body_velocity_model(
-                x, C, bias, wlev, nhc_lever, rows_nhc, z2, nhc_sigma, y2, H2, R2
-            )
+            speed = abs(C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5])
+            for i in range(2):
+                s2[i] = nhc_sigma[i] + nhc_sigma_speed[i] * speed
+            body_velocity_model(x, C, bias, wlev, nhc_lever, rows_nhc, z2, s2, y2, H2, R2)
             add_lever_gyro_noise(R2, rows_nhc, nhc_lever, lever_sigma)
             nis = _update_c(
                 P, pxc, pcc, x, bias, dx, y2, H2, hc2, R2, S2, gate, vertical, P_save, pxc_save,

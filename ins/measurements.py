@@ -355,7 +355,8 @@ class Schedule:
     ``vel_z`` (n, 3) m/s and ``vel_sigma`` (n, 3) (ZUPT: zeros and the ZUPT sigma),
     ``nhc_z`` (n, 2) m/s the body lateral and vertical velocity (zeros: the constraint),
     ``odo_z``/``odo_sigma`` (n,) m/s, ``gnss_lla`` (n, 3) rad, rad, m and ``gnss_sigma``
-    (n, 3) m NED. Constant per type: ``zaru_sigma`` (3,) rad/s, ``nhc_sigma`` (2,) m/s,
+    (n, 3) m NED. Constant per type: ``zaru_sigma`` (3,) rad/s, ``nhc_sigma`` (2,) m/s
+    and ``nhc_sigma_speed`` (2,) its growth per m/s of forward speed,
     lever arms (3,) m body FRD, ``odo_mean`` (1,) > 0 when the speed is the mean over the
     sample interval (predicted as the mean of the interval's end speeds), ``nhc_slip`` (1,) s the
     lateral slip of the NHC point per lateral acceleration (``v_y = slip * omega_z * v_x``
@@ -377,6 +378,7 @@ class Schedule:
     nhc_flag: Array = _FILLED
     nhc_z: Array = _FILLED
     nhc_sigma: Array = _FILLED
+    nhc_sigma_speed: Array = _FILLED
     nhc_lever: Array = _FILLED
     nhc_slip: Array = _FILLED
     gyro_sigma: Array = _FILLED
@@ -404,7 +406,8 @@ class Schedule:
         "gnss_sigma": (3,), "mark_flag": (),
     }  # fmt: skip
     _CONSTANT = {
-        "zaru_sigma": (3, 1e-3), "nhc_sigma": (2, 0.05), "nhc_lever": (3, 0.0),
+        "zaru_sigma": (3, 1e-3), "nhc_sigma": (2, 0.05), "nhc_sigma_speed": (2, 0.0),
+        "nhc_lever": (3, 0.0),
         "nhc_slip": (1, 0.0), "gyro_sigma": (3, 0.0),
         "odo_lever": (3, 0.0), "odo_mean": (1, 0.0), "odo_scale": (1, 0.0),
         "odo_slip": (1, 0.0),
@@ -453,7 +456,8 @@ class Schedule:
         """Return the arrays in the order of the filter kernel's arguments."""
         return (
             self.vel_flag, self.vel_z, self.vel_sigma, self.zaru_flag, self.zaru_sigma,
-            self.nhc_flag, self.nhc_z, self.nhc_sigma, self.nhc_lever, self.nhc_slip,
+            self.nhc_flag, self.nhc_z, self.nhc_sigma, self.nhc_sigma_speed, self.nhc_lever,
+            self.nhc_slip,
             self.gyro_sigma, self.odo_flag, self.odo_z,
             self.odo_sigma, self.odo_lever, self.odo_mean, self.odo_scale, self.odo_slip,
             self.gnss_flag,

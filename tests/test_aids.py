@@ -334,6 +334,13 @@ def test_schedule_wiring(drive):
         aids.build_schedule(
             "nhc", t, gyro, accel, MODEL, config=aids.AidConfig(nhc_interval_s=-1.0)
         )
+    bounce = aids.AidConfig(nhc_sigma_m_s=(0.01, 0.005), nhc_sigma_per_speed=(0.0, 0.006))
+    s5, _ = aids.build_schedule("nhc", t, gyro, accel, MODEL, config=bounce)
+    assert s5.nhc_sigma.tolist() == [0.01, 0.005] and s5.nhc_sigma_speed.tolist() == [0.0, 0.006]
+    with pytest.raises(ValueError, match=r"nhc_sigma_per_speed = \(0.0, -0.1\): expected"):
+        aids.build_schedule(
+            "nhc", t, gyro, accel, MODEL, config=aids.AidConfig(nhc_sigma_per_speed=(0.0, -0.1))
+        )
     with pytest.raises(ValueError, match="'gnss' needs gnss"):
         aids.build_schedule("gnss", t, gyro, accel, MODEL)
     # The detector finds the designed stops on perfect samples plus the model's noise.

@@ -322,6 +322,28 @@ def test_a_gyro_scale_factor_error_grows_the_heading_sigma_with_the_turned_angle
     assert out.sigma[-1, 6] < 1e-3 and out.sigma[-1, 7] < 1e-3
 
 
+@pytest.mark.parametrize("speed", [0.0, 2.0, 4.0])
+def test_nhc_sigma_grows_with_the_forward_speed(speed):
+    # A level car driving straight at a constant speed, next to no noise and a tiny P: the
+    # NHC's innovation sigma is its R, nhc_sigma + nhc_sigma_speed |v_x| per row.
+    from ins.imu_model import ImuErrorModel
+
+    z3 = (0.0, 0.0, 0.0)
+    model = ImuErrorModel((1e-9,) * 3, z3, z3, (300.0,) * 3, (1e-9,) * 3, z3, z3, (300.0,) * 3)
+    noise = es.FilterNoise.from_error_model(model, floor=(1e-9, 1e-9))
+    x0 = sd.initial_state(0.6, 0.2, 10.0, [speed, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+    g = float(earth.gravity(0.6, 10.0))
+    n = 20
+    t = np.arange(1, n + 1) * 0.05
+    sched = es.Schedule(
+        n, nhc_flag=np.ones(n, bool), nhc_sigma=(0.01, 0.005), nhc_sigma_speed=(0.002, 0.006)
+    )
+    flt = es.ErrorStateFilter(x0, np.diag(np.full(15, 1e-14)), noise, t0=0.0, vertical="free")
+    out = flt.run(t, np.zeros((n, 3)), np.tile([0.0, 0.0, -g], (n, 1)), sched)
+    np.testing.assert_allclose(out.upd_sigma[:, 0], 0.01 + 0.002 * speed, rtol=1e-3)
+    np.testing.assert_allclose(out.upd_sigma[:, 1], 0.005 + 0.006 * speed, rtol=1e-3)
+
+
 def test_propagation_carries_the_heading_mode_and_gains_no_heading_information():
     # A car on a constant circle (4 m/s, 0.3 rad/s) with next to no noise. A yaw rotation
     # of the whole solution, N = (dv = e_D x v^, psi = -e_D), is unobservable: the
