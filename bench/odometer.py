@@ -13,10 +13,11 @@ Stages, each a pure function of the truth and a seeded stream:
 
 The sample is the mean speed over the interval ending at its stamp. Its white part is the
 quantisation, ``sqrt(1/12) 2 pi r / (N dt)`` for the mean of two wheels (each difference
-of two uniform roundings has variance 1/6 tick^2); the radius error is a scale factor the
-15-state filter does not estimate: it is not white, so :func:`speed_sigma` leaves it out and
-:func:`scale_sigma` gives it separately (``OdometerData.scale_sigma``), for the filter's
-consider noise on the position. Wheel
+of two uniform roundings has variance 1/6 tick^2), and the fluctuation of the rolling
+radius with the bounce, :data:`SIGMA_PER_SPEED` times the speed; the radius error is a
+scale factor the 15-state filter does not estimate: it is not white, so
+:func:`speed_sigma` leaves it out and :func:`scale_sigma` gives it separately
+(``OdometerData.scale_sigma``), for the filter's consider noise on the position. Wheel
 slip of the driven rear wheels is in the truth, not in this model.
 """
 
@@ -70,12 +71,21 @@ class OdometerSamples:
     lever_b: tuple[float, float, float]
 
 
+#: 1-sigma speed noise per m/s of speed beyond the ticks: the bench car's rolling radius
+#: fluctuates with the bounce (slip_fit's ``sigma_per_speed``, seeds 1-10: 0.0006-0.0018,
+#: median 0.0012).
+SIGMA_PER_SPEED = 0.0012
+
+
 def speed_sigma(config: OdometerConfig, wheel_radius_m: float, speed: ArrayLike) -> Array:
-    """1-sigma (m/s) of the white part of a speed sample (the tick quantisation), per sample."""
+    """1-sigma (m/s) of the white part of a speed sample, per sample.
+
+    The tick quantisation, and :data:`SIGMA_PER_SPEED` times the measured speed.
+    """
     dt = 1.0 / config.rate_hz
     k = len(config.wheels)
     q = 2.0 * np.pi * wheel_radius_m / (config.ticks_per_rev * dt) * np.sqrt(1.0 / 6.0 / k)
-    return np.full(np.shape(speed), q)
+    return np.hypot(q, SIGMA_PER_SPEED * np.abs(np.asarray(speed, float)))
 
 
 def scale_sigma(config: OdometerConfig) -> float:
@@ -212,7 +222,9 @@ def slip_fit(t_odo: ArrayLike, speed: ArrayLike, truth, lever_b=REAR_AXLE_LEVER_
     ``t_odo``/``speed`` (m,) the odometer's interval-mean speeds; ``v_x`` the true interval
     mean forward speed of the point ``lever_b`` and ``a_x`` its rate, over samples moving
     faster than 0.5 m/s. Returns the scale error ``e``, the slip per forward acceleration
-    (s, the filter's ``odo_slip_s``), the offset and the rms left.
+    (s, the filter's ``odo_slip_s``), the offset and the rms left, and that rms split as
+    ``white_m_s^2 + (sigma_per_speed v_x)^2`` (the tick quantisation, and the rolling
+    radius's fluctuation with the bounce: :data:`SIGMA_PER_SPEED`).
     """
     from ins.attitude import dcm_from_quat
 
@@ -230,9 +242,15 @@ def slip_fit(t_odo: ArrayLike, speed: ArrayLike, truth, lever_b=REAR_AXLE_LEVER_
     mov = vm > 0.5
     A = np.column_stack([vm[mov], a[mov], np.ones(mov.sum())])
     coef, *_ = np.linalg.lstsq(A, z[mov], rcond=None)
-    rms = float(np.sqrt(np.mean((z[mov] - A @ coef) ** 2)))
+    res = z[mov] - A @ coef
+    rms = float(np.sqrt(np.mean(res**2)))
+    # What is left grows with speed: res^2 = s0^2 + (c v)^2, least squares on v^2.
+    B = np.column_stack([np.ones(mov.sum()), vm[mov] ** 2])
+    (s0_2, c2), *_ = np.linalg.lstsq(B, res**2, rcond=None)
     return {"scale_error": float(coef[0] - 1.0), "slip_s": float(coef[1]),
-            "offset_m_s": float(coef[2]), "rms_m_s": rms}  # fmt: skip
+            "offset_m_s": float(coef[2]), "rms_m_s": rms,
+            "white_m_s": float(np.sqrt(max(s0_2, 0.0))),
+            "sigma_per_speed": float(np.sqrt(max(c2, 0.0)))}  # fmt: skip
 
 
 def emit(

@@ -186,7 +186,10 @@ def build_schedule(
     n = t.size
     dt = float(np.median(np.diff(t))) if n > 1 else 1.0
     still = np.zeros(n, bool)
-    if names & {"paper", "zupt"}:
+    ga, aa = model.rest_offset_sigmas(dt)
+    rest_var = np.r_[aa, ga] ** 2
+    # The standstills are also where an undithered A/D's rest offset changes.
+    if names & {"paper", "zupt"} or (names and rest_var.any()):
         if standstill is None:
             det = StandstillDetector.from_error_model(
                 model, dt, window_s=config.detector_window_s, margin=config.detector_margin
@@ -196,6 +199,12 @@ def build_schedule(
             still = np.asarray(standstill, bool).reshape(n)
     s = Schedule(n)
     s.gyro_sigma = gyro_sample_sigma(model, dt)
+    if rest_var.any() and n:
+        # The bias a standstill estimates holds the rest offset: it changes where the car
+        # starts or stops, and at the first sample if navigation starts on the move.
+        s.rest_change[1:] = still[1:] != still[:-1]
+        s.rest_change[0] = not still[0]
+        s.rest_var = rest_var
     if names & {"paper", "zupt"}:
         s.vel_flag[:] = still
         s.vel_sigma[:] = config.zupt_sigma_m_s
@@ -225,6 +234,10 @@ def build_schedule(
         kept, j = sample_index(t, np.asarray(odometer.t, float) + config.imu_delay_s, tol)
         s.odo_flag[j] = True
         s.odo_z[j] = np.asarray(odometer.speed, float).reshape(-1)[kept]
+        # A zero reading at a standstill is left to the ZUPT, which measures the whole
+        # velocity: a wheel that does not turn has no tick-quantisation error, so its
+        # sigma would be far too large (NIS 0.05 of 1 at the stops).
+        s.odo_flag = s.odo_flag & ~(s.vel_flag & (s.odo_z == 0.0))
         s.odo_sigma[j] = np.broadcast_to(np.asarray(odometer.sigma, float), kept.shape)[kept]
         s.odo_lever = np.asarray(odometer.lever_b, float)
         s.odo_mean = np.array([float(config.odo_interval_mean)])

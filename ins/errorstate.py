@@ -88,6 +88,16 @@ with ``C_nb f_b`` the heading sigma stopped at 4.4 deg while the error grew to 7
 error of 6.4 deg, and the position NEES went from 3.5 to 2.8 (75 to 100 % of the epochs in
 the 95 % band).
 
+Rest offset. An A/D whose input noise is well below one count (the paper's accelerometers:
+0.15 counts) holds one code at a standstill, off the true value by a constant of up to half
+a count; the bias a standstill estimates includes it, and it changes whenever the car starts
+or stops (vibration then dithers the converter, or the new rest holds another code). The
+schedule flags those samples (``rest_change``) and the loop adds the offset's variance
+(:meth:`ins.imu_model.ImuErrorModel.rest_offset_sigmas`) to the bias covariance there.
+Measured on ``triangle-3-stops`` (30 seeds, zupt+nhc+odo): the tilt NEES was 1.4 times its
+dimension with the A/D and 1.0 without it; with the rest offset modelled the attitude NEES
+went from 3.5 to 2.7 (89 to 99 % of the epochs in the 95 % band).
+
 Lever arms (NHC, odometer): ``omega x l`` uses the rate at the state's time, the point
 sample itself, or for interval means ``1.5 w_k - 0.5 w_(k-1)``. The gyro scale-factor and
 misalignment errors this term carries are left out of the consider columns: tried, they
@@ -677,9 +687,8 @@ def _log(k, code, y, S, nis, n_log, log_k, log_type, log_y, log_s, log_nis):
 def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     x, mem, bias, P, pxc, pcc, t_prev, t, gyro, accel, kind, vertical, h_ref, k1, k2,
     q_a, q_g, q_ba, tau_g, var_bg, hold_var,
-    vel_flag, vel_z, vel_sigma, zaru_flag, zaru_sigma, nhc_flag, nhc_z, nhc_sigma, nhc_sigma_speed,
-    nhc_lever,
-    nhc_slip, gyro_sigma,
+    vel_flag, vel_z, vel_sigma, zaru_flag, zaru_sigma, rest_change, rest_var,
+    nhc_flag, nhc_z, nhc_sigma, nhc_sigma_speed, nhc_lever, nhc_slip, gyro_sigma,
     odo_flag, odo_z, odo_sigma, odo_lever, odo_mean, odo_scale, odo_slip, gnss_flag, gnss_lla,
     gnss_sigma,
     gnss_lever,
@@ -773,6 +782,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             if consider:
                 consider_propagate(P, F, pxc, pcc, C, w, fd, dt, _PATTERN, A_c)
         t_prev = t[k]
+        if rest_change[k]:
+            for i in range(6):
+                P[BA + i, BA + i] += rest_var[i]
         if vel_flag[k]:
             velocity_model(x, vel_z[k], vel_sigma[k], y3, H3, R3)
             nis = _update_c(

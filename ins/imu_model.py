@@ -15,6 +15,13 @@ each axis' scale), ``*_misalignment_rad`` (each sensing axis tilted towards the 
 by this much per element: axis i reads ``x_i + m_ij x_j``). The filter does not estimate
 them; :mod:`ins.errorstate` adds their effect as consider noise driven by the measured
 rate and specific force.
+
+Quantisation (default 0: none): ``*_quantisation_*`` is the output step of one A/D count.
+Its noise ``q^2/12`` is in the sample sigma when the input noise dithers the converter. When
+it does not (the input noise is well below one count, as for the paper's accelerometers on
+a 12-bit board), a standing IMU holds one code and its output is off by a constant up to
+half a count: the bias that a standstill estimates includes it, and the offset changes
+whenever the car starts or stops (:meth:`ImuErrorModel.rest_offset_sigmas`).
 """
 
 from __future__ import annotations
@@ -23,6 +30,8 @@ import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
+
+import numpy as np
 
 Triple = tuple[float, float, float]
 
@@ -47,6 +56,9 @@ class ImuErrorModel:
     #: below N sqrt(rate) when an anti-alias low-pass correlates neighbouring samples.
     gyro_sample_sigma_rad_s: Triple = (0.0, 0.0, 0.0)
     accel_sample_sigma_m_s2: Triple = (0.0, 0.0, 0.0)
+    #: output step of one A/D count (0: not quantised); see the module docstring.
+    gyro_quantisation_rad_s: Triple = (0.0, 0.0, 0.0)
+    accel_quantisation_m_s2: Triple = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -77,6 +89,36 @@ class ImuErrorModel:
             pick(self.gyro_sample_sigma_rad_s, self.gyro_noise_density_rad_s_rthz),
             pick(self.accel_sample_sigma_m_s2, self.accel_noise_density_m_s2_rthz),
         )
+
+    def rest_offset_sigmas(self, dt: float) -> tuple[Triple, Triple]:
+        """Std of the offset a quantiser holds at rest, gyro (rad/s) and accelerometer (m/s^2).
+
+        A quantiser of step ``q`` fed a constant plus Gaussian noise ``s`` (its input noise:
+        the sample sigma less ``q^2/12``) has a mean output error that is periodic in the
+        constant, the sawtooth of the rounding smoothed by the noise. Over a uniformly
+        distributed constant its variance is ``sum_k q^2 exp(-4 pi^2 k^2 s^2/q^2) /
+        (2 pi^2 k^2)``: ``q^2/12`` undithered (``s = 0``), and next to nothing once ``s``
+        nears one count (0.0015 ``q^2/12`` at ``s = 0.5 q``). The paper's accelerometers
+        (``s`` = 0.15 counts): 0.25 ``q^2/12``; its gyros (0.94 counts): none.
+        """
+        kmax = 2000
+        k = np.arange(1, kmax + 1, dtype=float)
+
+        def sigma(q_: Triple, sample: Triple) -> Triple:
+            out = []
+            for q, ss in zip(q_, sample, strict=True):
+                if q <= 0.0:
+                    out.append(0.0)
+                    continue
+                a = 4.0 * np.pi**2 * max(ss * ss - q * q / 12.0, 0.0) / q**2
+                terms = np.exp(-a * k**2) / (2.0 * np.pi**2 * k**2)
+                # beyond kmax: sum 1/k^2 ~ 1/(kmax + 1/2), weighted by the last exponential
+                tail = math.exp(-a * kmax**2) / (2.0 * np.pi**2 * (kmax + 0.5))
+                out.append(float(q * math.sqrt(terms.sum() + tail)))
+            return tuple(out)  # type: ignore[return-value]
+
+        g, a = self.sample_sigmas(dt)
+        return sigma(self.gyro_quantisation_rad_s, g), sigma(self.accel_quantisation_m_s2, a)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> ImuErrorModel:

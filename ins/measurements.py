@@ -351,7 +351,11 @@ _FILLED: Any = None
 class Schedule:
     """Measurements prepared for the filter loop, one row per IMU sample (n samples).
 
-    A flag ``*_flag[k]`` applies that measurement after sample k. Per-sample values:
+    A flag ``*_flag[k]`` applies that measurement after sample k; ``rest_change[k]`` adds
+    ``rest_var`` (6,) (accelerometer then gyro bias variances, (m/s^2)^2 and (rad/s)^2)
+    to the bias covariance after sample k, where the car starts or stops (the offset an
+    undithered A/D holds at rest changes:
+    :meth:`ins.imu_model.ImuErrorModel.rest_offset_sigmas`). Per-sample values:
     ``vel_z`` (n, 3) m/s and ``vel_sigma`` (n, 3) (ZUPT: zeros and the ZUPT sigma),
     ``nhc_z`` (n, 2) m/s the body lateral and vertical velocity (zeros: the constraint),
     ``odo_z``/``odo_sigma`` (n,) m/s, ``gnss_lla`` (n, 3) rad, rad, m and ``gnss_sigma``
@@ -375,6 +379,8 @@ class Schedule:
     vel_sigma: Array = _FILLED
     zaru_flag: Array = _FILLED
     zaru_sigma: Array = _FILLED
+    rest_change: Array = _FILLED
+    rest_var: Array = _FILLED
     nhc_flag: Array = _FILLED
     nhc_z: Array = _FILLED
     nhc_sigma: Array = _FILLED
@@ -400,14 +406,14 @@ class Schedule:
     gate: Array = _FILLED
 
     _PER_SAMPLE = {
-        "vel_flag": (), "vel_z": (3,), "vel_sigma": (3,), "zaru_flag": (),
+        "vel_flag": (), "vel_z": (3,), "vel_sigma": (3,), "zaru_flag": (), "rest_change": (),
         "nhc_flag": (), "nhc_z": (2,),
         "odo_flag": (), "odo_z": (), "odo_sigma": (), "gnss_flag": (), "gnss_lla": (3,),
         "gnss_sigma": (3,), "mark_flag": (),
     }  # fmt: skip
     _CONSTANT = {
-        "zaru_sigma": (3, 1e-3), "nhc_sigma": (2, 0.05), "nhc_sigma_speed": (2, 0.0),
-        "nhc_lever": (3, 0.0),
+        "zaru_sigma": (3, 1e-3), "rest_var": (6, 0.0), "nhc_sigma": (2, 0.05),
+        "nhc_sigma_speed": (2, 0.0), "nhc_lever": (3, 0.0),
         "nhc_slip": (1, 0.0), "gyro_sigma": (3, 0.0),
         "odo_lever": (3, 0.0), "odo_mean": (1, 0.0), "odo_scale": (1, 0.0),
         "odo_slip": (1, 0.0),
@@ -421,7 +427,7 @@ class Schedule:
             raise ValueError(f"Schedule.n = {self.n!r}: expected a count >= 0")
         for name, shape in self._PER_SAMPLE.items():
             v = getattr(self, name)
-            flag = name.endswith("_flag")
+            flag = name.endswith("_flag") or name == "rest_change"
             if v is None:
                 v = np.zeros((n, *shape), dtype=np.bool_ if flag else float)
             v = np.ascontiguousarray(v, dtype=np.bool_ if flag else float)
@@ -456,6 +462,7 @@ class Schedule:
         """Return the arrays in the order of the filter kernel's arguments."""
         return (
             self.vel_flag, self.vel_z, self.vel_sigma, self.zaru_flag, self.zaru_sigma,
+            self.rest_change, self.rest_var,
             self.nhc_flag, self.nhc_z, self.nhc_sigma, self.nhc_sigma_speed, self.nhc_lever,
             self.nhc_slip,
             self.gyro_sigma, self.odo_flag, self.odo_z,

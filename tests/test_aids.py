@@ -307,13 +307,17 @@ def test_parse_aids():
 def test_schedule_wiring(drive):
     t, gyro, accel, truth, still = drive
     n = t.size
-    odo = aids.OdometerData(t=t[::2] + 0.01, speed=np.arange(n // 2, dtype=float), sigma=0.1)
+    odo = aids.OdometerData(t=t[::2] + 0.01, speed=np.arange(n // 2) + 1.0, sigma=0.1)
     s, used = aids.build_schedule(
         "paper+odo", t, gyro, accel, MODEL, standstill=still, odometer=odo
     )
     assert np.array_equal(s.vel_flag, still) and not s.zaru_flag.any() and not s.nhc_flag.any()
     assert np.array_equal(np.flatnonzero(s.odo_flag), np.arange(0, n, 2))
-    assert np.array_equal(s.odo_z[::2], np.arange(n // 2))
+    assert np.array_equal(s.odo_z[::2], np.arange(n // 2) + 1.0)
+    # A zero reading at a standstill is left to the ZUPT; a zero reading on the move is not.
+    zero = aids.OdometerData(t=t + 0.01, speed=np.zeros(n), sigma=0.1)
+    s0, _ = aids.build_schedule("zupt+odo", t, gyro, accel, MODEL, standstill=still, odometer=zero)
+    assert still.any() and np.array_equal(s0.odo_flag, ~still)
     late = aids.AidConfig(imu_delay_s=DT)  # an IMU one sample behind: odometer applied later
     s2, _ = aids.build_schedule("odo", t, gyro, accel, MODEL, odometer=odo, config=late)
     assert np.array_equal(np.flatnonzero(s2.odo_flag), np.arange(1, n, 2))
@@ -343,6 +347,17 @@ def test_schedule_wiring(drive):
         )
     with pytest.raises(ValueError, match="'gnss' needs gnss"):
         aids.build_schedule("gnss", t, gyro, accel, MODEL)
+    # An undithered accelerometer A/D: its rest offset changes where the car starts or
+    # stops, for any aid set (the detector runs for it); without quantisation, never.
+    assert not s.rest_change.any() and not s.rest_var.any()
+    adc = dataclasses.replace(MODEL, accel_quantisation_m_s2=(0.024,) * 3)
+    for name in ("zupt", "nhc"):
+        s6, found = aids.build_schedule(name, t, gyro, accel, adc, standstill=still)
+        edges = np.r_[not still[0], still[1:] != still[:-1]]
+        assert np.array_equal(found, still) and np.array_equal(s6.rest_change, edges)
+        assert edges.sum() >= 4  # the drive starts and stops twice
+        acc_sigma = np.array(adc.rest_offset_sigmas(DT)[1])
+        np.testing.assert_allclose(s6.rest_var, np.r_[acc_sigma**2, 0.0, 0.0, 0.0])
     # The detector finds the designed stops on perfect samples plus the model's noise.
     rng = np.random.default_rng(1)
     noisy_g = gyro + rng.normal(0, 5e-4 / np.sqrt(DT), gyro.shape)

@@ -322,6 +322,32 @@ def test_a_gyro_scale_factor_error_grows_the_heading_sigma_with_the_turned_angle
     assert out.sigma[-1, 6] < 1e-3 and out.sigma[-1, 7] < 1e-3
 
 
+def test_a_rest_offset_change_adds_its_variance_to_the_bias():
+    from ins.imu_model import ImuErrorModel
+
+    z3 = (0.0, 0.0, 0.0)
+    model = ImuErrorModel((1e-9,) * 3, z3, z3, (300.0,) * 3, (1e-9,) * 3, z3, z3, (300.0,) * 3)
+    noise = es.FilterNoise.from_error_model(model, floor=(1e-9, 1e-9))
+    x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+    g = float(earth.gravity(0.6, 10.0))
+    n = 10
+    t = np.arange(1, n + 1) * 0.05
+    var = np.array([1e-5, 2e-5, 3e-5, 1e-8, 2e-8, 3e-8])
+    change = np.zeros(n, bool)
+    change[4] = True
+    sigmas = []
+    for sched in (es.Schedule(n), es.Schedule(n, rest_change=change, rest_var=var)):
+        flt = es.ErrorStateFilter(x0, np.diag(np.full(15, 1e-12)), noise, t0=0.0)
+        out = flt.run(t, np.zeros((n, 3)), np.tile([0.0, 0.0, -g], (n, 1)), sched)
+        sigmas.append(out.sigma[:, 9:15] ** 2)
+    np.testing.assert_allclose(sigmas[1][:4], sigmas[0][:4], rtol=1e-12)
+    np.testing.assert_allclose(sigmas[1][4] - sigmas[0][4], var, rtol=1e-9)
+    # then it stays (accelerometer: random constant) or decays (gyro: Gauss-Markov, 300 s)
+    np.testing.assert_allclose(sigmas[1][4:, :3] - sigmas[0][4:, :3], np.tile(var[:3], (6, 1)))
+    decay = np.exp(-2 * 0.05 * np.arange(6) / 300.0)[:, None]
+    np.testing.assert_allclose(sigmas[1][4:, 3:] - sigmas[0][4:, 3:], decay * var[3:], rtol=1e-6)
+
+
 @pytest.mark.parametrize("speed", [0.0, 2.0, 4.0])
 def test_nhc_sigma_grows_with_the_forward_speed(speed):
     # A level car driving straight at a constant speed, next to no noise and a tiny P: the

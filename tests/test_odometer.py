@@ -52,8 +52,9 @@ def test_bad_input_is_named():
 
 def test_sigma_is_the_white_part_and_the_scale_error_is_separate():
     cfg = od.OdometerConfig(radius_error_rel=0.005)
-    s = od.speed_sigma(cfg, R, np.array([0.0, 1.0, 4.0]))
-    assert np.allclose(s, s[0])  # quantisation only: no |v| term
+    s = od.speed_sigma(cfg, R, np.array([0.0, 1.0, -4.0]))
+    # quantisation, and the rolling radius's fluctuation per m/s; not the scale error
+    np.testing.assert_allclose(s, np.hypot(s[0], od.SIGMA_PER_SPEED * np.array([0, 1, 4])))
     # Two wheels with independent radius errors: the mean's scale error is e / sqrt(2).
     assert od.scale_sigma(cfg) == pytest.approx(0.005 / np.sqrt(2))
     t, ang = _wheels(lambda t: 2.0 + 0.0 * t, 5.0)

@@ -72,9 +72,11 @@ def test_paper_error_model():
     assert em.gyro_bias_corr_time_s == (300.0, 300.0, 300.0)
     assert em.accel_bias_turn_on_m_s2[2] == pytest.approx(10 * MG_TO_MPS2 / math.sqrt(3))
     assert em.accel_scale_factor_ppm == (1e4, 1e4, 1e4)
+    assert em.gyro_quantisation_rad_s[0] == pytest.approx(q, rel=1e-12)
     # Without the A/D: just the sensor's white noise.
     em2 = replace(p, adc={"enabled": False}).error_model(dt)
     assert em2.gyro_noise_density_rad_s_rthz[0] == pytest.approx(sig_d * math.sqrt(dt), rel=1e-12)
+    assert em2.gyro_quantisation_rad_s == (0.0, 0.0, 0.0)
 
 
 def test_datasheet_densities_and_bias_instability():

@@ -137,8 +137,10 @@ class SensorProfile:
         (neighbouring samples are correlated); an interval mean has exactly ``N^2 * 20 Hz``.
         With an A/D (or digital resolution) the quantisation noise LSB^2/12 at the output
         rate is added to N in quadrature as white noise (exact only when the noise dithers
-        the converter). Turn-on bias is the offset's 1-sigma; the deterministic warm-up
-        transient and the temperature bias are not in the model; drift and correlation time
+        the converter); the step itself is the model's ``*_quantisation_*``, for the offset
+        an undithered converter holds at rest. Turn-on bias is the offset's 1-sigma; the
+        deterministic warm-up transient and the temperature bias are not in the model;
+        drift and correlation time
         are the Gauss-Markov parameters; scale factor is the 1-sigma error in ppm, misalignment
         the 1-sigma of each off-diagonal element of the sensing-axis matrix (rad).
         """
@@ -158,6 +160,7 @@ class SensorProfile:
             out[f"{sec}_sample_{'sigma_rad_s' if sec == 'gyro' else 'sigma_m_s2'}"] = tuple(
                 self.sample_sigma(ch, dt, q).tolist()
             )
+            out[f"{sec}_quantisation_{'rad_s' if sec == 'gyro' else 'm_s2'}"] = tuple(q.tolist())
         return ImuErrorModel(**out)
 
     def sample_sigma(self, ch: Channel, dt: float, q: NDArray[np.float64]) -> NDArray[np.float64]:
