@@ -16,7 +16,7 @@ failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band): 
 2.65 / 3.21 / 2.71 (position, velocity, attitude; 3 expected), 94 / 42 / 99 % of the epochs
 in band; NIS means ZUPT 0.39 (3), ZARU 2.86 (3), NHC 1.06 (2), odometer 1.03 (1), 0 / 94 /
 20 / 85 % in band. What is left: the additive velocity error carries the second order
-v psi^2/2 of a 6.4 deg rms heading error late in the run (rotation-consistent, the velocity
+v psi^2/2 of a 7.0 deg rms heading error late in the run (rotation-consistent, the velocity
 NEES is 1.9); at rest the IMU does not see the sway the ZUPT sigma covers, so its NIS is
 small; the NHC's lateral sigma is three times its innovations.
 
