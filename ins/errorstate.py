@@ -44,49 +44,27 @@ Discretisation per sample (``dt``): ``Phi = I + F dt`` for the navigation rows, 
 ``exp(-dt/tau_g)`` for the gyro bias, ``Qd = G Q G^T dt`` (exact ``sigma_d^2 (1 - Phi^2)``
 for the gyro bias), propagated block-sparsely (F is 96 of 225 entries).
 
-Consider parameters (Schmidt-Kalman, :data:`N_CONSIDER`): per-run constants the 15-state
-model does not estimate, whose covariance with the error state ``pxc`` (15, nc) is carried
-(the parameters themselves are never updated): the gyro and accelerometer scale-factor
-errors and misalignments of :class:`ins.imu_model.ImuErrorModel` (driven by the measured
-rate and the dynamic specific force, :func:`consider_propagate`) and the odometer's scale
-error (in its innovation, :func:`schmidt_update`). Every update is a Schmidt update with a
-gain mask; the ZUPT and ZARU updates do not correct the heading (nothing observes it at a
-standstill; their yaw gain only feeds on correlations that unmodelled errors built up).
-Zero consider variances give back the plain 15-state filter.
+Consider parameters and the heading-frame reset: :mod:`ins.consider` (every update is a
+Schmidt update with a gain mask; after every correction the heading coupling moves with the
+estimate).
 
 Closed loop (after every update): ``lat -= dr_N/(M+h)``, ``lon -= dr_E/((N+h) cos lat)``,
 ``h += dr_D``, ``v -= dv``, ``q_nb <- q(psi) * q_nb``, ``b^ += db``; then ``dx = 0``.
 
-Reset of the heading frame (:func:`reset_frame`, after every correction): a car's heading
-error is unobservable as a whole, and the velocity and position errors it causes are a
-rotation of the true ones, ``dv = [v x] psi`` to first order, about the current estimate
-``v^``. When a correction moves the estimate by ``d_v`` (``d_r``), those rotation terms
-move with it: ``dv <- dv + (d_v x e_D) psi_D``, ``dr <- dr + (d_r x e_D) psi_D``, i.e.
-``P <- G P G^T`` with the reset Jacobian G. This is the invariant (rotation-consistent)
-error of Barrau and Bonnabel's invariant EKF, applied to the heading: without it, each
-small correction leaves P with the rotation structure of an estimate the filter no longer
-holds, and the filter gains heading information that does not exist. Measured on a
-model-matched synthetic drive that stops in every corner (tests/test_aids.py, 12 seeds):
-NEES means 6.7 / 5.4 / 5.9 (position, velocity, attitude; 3 expected) without the reset,
-3.9 / 3.1 / 3.1 with it. The tilt columns are left alone:
-tilt is observable through gravity, and at a ZUPT after an unaided leg (metres per second
-of velocity correction) the first-order reset of the tilt columns is far off (measured:
-tilt NEES 20-100).
-
 Heading mode. A yaw rotation of the whole solution, ``dv = e_D x v^``, ``psi = -e_D``
 (``N``, with ``dr = e_D x r^``), is unobservable for every aid but GNSS and the mark (and,
 negligibly, through the Earth rate): each body-velocity H has ``H N = 0`` exactly, and
-:func:`reset_frame` carries N through the corrections. The propagation must carry it too,
-``Phi N_k = N_k+1``, which needs ``F_vpsi = [f_n x]`` with the specific force that moved
-``v^`` over the step. The filter loop therefore takes ``f_n`` from the step itself
-(:data:`ins.strapdown.MEM_DV_N`), not ``C_nb f_b`` at the step's start (:func:`fill_F`,
-which is the exact Jacobian at that point and what the tests check): within a 20 Hz
-interval a corner turns the car by up to 0.4 deg, and that difference alone leaked heading
-information into every step. Measured on ``triangle-3-stops`` (30 seeds, zupt+nhc+odo):
-with ``C_nb f_b`` the heading sigma stopped at 4.4 deg while the error grew to 7.9 deg rms
-(yaw NEES 3.2 of 1 at the end); with the step's f_n the sigma grows to 7.6 deg over an
-error of 6.4 deg, and the position NEES went from 3.5 to 2.8 (75 to 100 % of the epochs in
-the 95 % band).
+:func:`ins.consider.reset_frame` carries N through the corrections. The propagation must
+carry it too, ``Phi N_k = N_k+1``, which needs ``F_vpsi = [f_n x]`` with the specific
+force that moved ``v^`` over the step. The filter loop therefore takes ``f_n`` from the
+step itself (:data:`ins.strapdown.MEM_DV_N`), not ``C_nb f_b`` at the step's start
+(:func:`fill_F`, which is the exact Jacobian at that point and what the tests check):
+within a 20 Hz interval a corner turns the car by up to 0.4 deg, and that difference alone
+leaked heading information into every step. Measured on ``triangle-3-stops`` (30 seeds,
+zupt+nhc+odo): with ``C_nb f_b`` the heading sigma stopped at 4.4 deg while the error grew
+to 7.9 deg rms (yaw NEES 3.2 of 1 at the end); with the step's f_n the sigma grows to 7.6
+deg over an error of 6.4 deg, and the position NEES went from 3.5 to 2.8 (75 to 100 % of
+the epochs in the 95 % band).
 
 Rest offset. An A/D whose input noise is well below one count (the paper's accelerometers:
 0.15 counts) holds one code at a standstill, off the true value by a constant of up to half
@@ -100,9 +78,12 @@ went from 3.5 to 2.7 (89 to 99 % of the epochs in the 95 % band).
 
 Lever arms (NHC, odometer): ``omega x l`` uses the rate at the state's time, the point
 sample itself, or for interval means ``1.5 w_k - 0.5 w_(k-1)``. The gyro scale-factor and
-misalignment errors this term carries are left out of the consider columns: tried, they
-biased the heading of the corner-stop test in tests/test_aids.py by about 2 sigma, every
-seed the same way (not understood yet).
+misalignment errors this term carries are left out of the consider columns. Tried twice,
+the second time with the heading mode kept in the propagation: the corner-stop test in
+tests/test_aids.py then ends with its heading 3-7 deg off on every seed, the same way
+(against -3 to +1.4 deg without them), and its position NEES rises from 3.9 to 7.6 (not
+understood yet; on the bench they took the 60-seed median final error of zupt+nhc+odo
+from 1.72 to 1.46 m).
 """
 
 from __future__ import annotations
@@ -115,8 +96,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ins import earth
+from ins.consider import (
+    N_CONSIDER,
+    consider_propagate,
+    consider_variances,
+    reset_frame,
+    schmidt_update,
+)
 from ins.imu_model import ImuErrorModel
-from ins.kalman import cholesky_inplace, cholesky_solve_inplace
+from ins.kalman import sparse_left_mul
 from ins.measurements import (
     BA,
     BG,
@@ -152,7 +140,10 @@ from ins.strapdown import (
 
 Array = NDArray[np.float64]
 
-__all__ = ["DR", "DV", "PSI", "BA", "BG", "N_STATES", "STATE_LABELS"]
+__all__ = [
+    "DR", "DV", "PSI", "BA", "BG", "N_STATES", "N_CONSIDER", "STATE_LABELS",
+    "consider_propagate", "consider_variances", "reset_frame", "schmidt_update",
+]  # fmt: skip
 
 #: Column labels of the error state with units, as in nav_sigma.csv.
 STATE_LABELS = (
@@ -304,24 +295,6 @@ _PATTERN = np.array(
 
 
 @numba.njit(cache=True)
-def sparse_left_mul(Phi, X, pattern, out):
-    """Set ``out = Phi X`` for a sparse (15, 15) ``Phi``; ``X`` and ``out`` (15, m).
-
-    Row i of ``Phi`` is non-zero only in the column ranges ``pattern[i, 0:2]`` and
-    ``pattern[i, 2:4]``.
-    """
-    for i in range(Phi.shape[0]):
-        lo1, hi1, lo2, hi2 = pattern[i, 0], pattern[i, 1], pattern[i, 2], pattern[i, 3]
-        for j in range(X.shape[1]):
-            s = 0.0
-            for k in range(lo1, hi1):
-                s += Phi[i, k] * X[k, j]
-            for k in range(lo2, hi2):
-                s += Phi[i, k] * X[k, j]
-            out[i, j] = s
-
-
-@numba.njit(cache=True)
 def propagate_covariance(P, F, C, dt, q_a, q_g, q_ba, tau_g, var_bg, pattern, A):
     """``P <- Phi P Phi^T + Qd`` in place, block-sparse; see the module docstring.
 
@@ -443,186 +416,6 @@ def error_between(x_hat: ArrayLike, bias_hat: ArrayLike, x: ArrayLike, bias: Arr
 # --- the filter loop -----------------------------------------------------------------------
 
 
-#: Consider parameters (Schmidt: their covariance with the error state is carried, they are
-#: never estimated), index: 0 the odometer's relative scale error; 1-3 the gyro scale
-#: factor errors (x, y, z); 4-9 the gyro misalignments m_ij (axis i reads m_ij omega_j),
-#: (i, j) = (0,1), (0,2), (1,0), (1,2), (2,0), (2,1); 10-12 and 13-18 the same for the
-#: accelerometer (acting on the specific force less the gravity it reads at rest).
-N_CONSIDER = 19
-_MIS_PAIRS = np.array([[0, 1], [0, 2], [1, 0], [1, 2], [2, 0], [2, 1]], dtype=np.int64)
-
-
-def consider_variances(model_noise: FilterNoise, odo_scale: float) -> Array:
-    """Variances (N_CONSIDER,) of the consider parameters (see :data:`N_CONSIDER`)."""
-    out = np.zeros(N_CONSIDER)
-    out[0] = odo_scale**2
-    for base, sf, mis in ((1, model_noise.sf_g, model_noise.mis_g),
-                          (10, model_noise.sf_a, model_noise.mis_a)):  # fmt: skip
-        out[base : base + 3] = np.asarray(sf, float) ** 2
-        out[base + 3 : base + 9] = np.asarray(mis, float)[_MIS_PAIRS[:, 0]] ** 2
-    return out
-
-
-@numba.njit(cache=True)
-def consider_propagate(P, Phi, pxc, pcc, C, w, fd, dt, pattern, A):
-    """Carry the consider block through one step; ``P`` already holds ``Phi P Phi^T + Qd``.
-
-    ``d psi/dt = -C dw`` with ``dw_i = s_i w_i + m_ij w_j`` (gyro scale factor and
-    misalignment on the compensated rate ``w`` (3,)), ``d dv/dt = C df`` likewise on the
-    dynamic specific force ``fd`` (3,): ``G = d x / d c`` over the step (15, nc) is
-    non-zero in the psi and dv rows. ``pxc <- Phi pxc + G Pcc`` and
-    ``P += (Phi pxc) G^T + G (Phi pxc)^T + G Pcc G^T``. ``A`` (15, nc) is scratch.
-    """
-    n = N_STATES
-    nc = pxc.shape[1]
-    sparse_left_mul(Phi, pxc, pattern, A)  # A = Phi pxc
-    # G rows 0-2: psi (gyro parameters 1-9), rows 3-5: dv (accelerometer parameters 10-18).
-    G = np.zeros((6, nc))
-    for r in range(3):
-        for i in range(3):
-            G[r, 1 + i] = -C[r, i] * w[i] * dt
-            G[3 + r, 10 + i] = C[r, i] * fd[i] * dt
-        for q in range(6):
-            i, j = _MIS_PAIRS[q, 0], _MIS_PAIRS[q, 1]
-            G[r, 4 + q] = -C[r, i] * w[j] * dt
-            G[3 + r, 13 + q] = C[r, i] * fd[j] * dt
-    for r in range(6):
-        lo, hi = (1, 10) if r < 3 else (10, 19)
-        row = (PSI + r) if r < 3 else (DV + r - 3)
-        for i in range(n):
-            s = 0.0
-            for c in range(lo, hi):
-                s += A[i, c] * G[r, c]
-            P[i, row] += s
-            P[row, i] += s
-        for q in range(6):
-            if (q < 3) != (r < 3):
-                continue  # gyro and accelerometer parameters are independent
-            s = 0.0
-            for c in range(lo, hi):
-                s += G[r, c] * pcc[c] * G[q, c]
-            P[row, (PSI + q) if q < 3 else (DV + q - 3)] += s
-    for i in range(n):
-        for c in range(nc):
-            pxc[i, c] = A[i, c]
-    for r in range(6):
-        lo, hi = (1, 10) if r < 3 else (10, 19)
-        row = (PSI + r) if r < 3 else (DV + r - 3)
-        for c in range(lo, hi):
-            pxc[row, c] += G[r, c] * pcc[c]
-
-
-@numba.njit(cache=True)
-def schmidt_update(dx, P, pxc, pcc, y, H, hc, R, S_out, keep):
-    """Schmidt-Kalman update with consider block and gain mask; returns the NIS (-1: not PD).
-
-    The innovation ``y = H dx + hc c + v`` (m,) depends on the error state (H (m, 15)),
-    on the consider parameters ``c`` (``hc`` (m, nc); covariance ``pxc`` (15, nc) with
-    the state, variances ``pcc`` (nc,)) and white noise (R). Gain ``K = Cxy S^-1`` with
-    ``Cxy = P H^T + pxc hc^T``, rows of states with ``keep[i] == 0`` zeroed; the
-    covariance ``P+ = P - K Cxy^T - Cxy K^T + K S K^T`` is exact for any gain (the Joseph
-    form), ``pxc+ = pxc - K (H pxc + hc Pcc)``. The parameters themselves are not updated.
-    """
-    n = P.shape[0]
-    m = y.shape[0]
-    nc = pxc.shape[1]
-    Cxy = np.zeros((n, m))
-    for i in range(n):
-        for j in range(m):
-            s = 0.0
-            for k in range(n):
-                if H[j, k] != 0.0:
-                    s += P[i, k] * H[j, k]
-            for c in range(nc):
-                s += pxc[i, c] * hc[j, c]
-            Cxy[i, j] = s
-    # c-side cross term: Ccy = cov(c, y) = (H pxc + hc Pcc)^T, (nc, m).
-    Ccy = np.zeros((nc, m))
-    for c in range(nc):
-        for j in range(m):
-            s = hc[j, c] * pcc[c]
-            for k in range(n):
-                if H[j, k] != 0.0:
-                    s += H[j, k] * pxc[k, c]
-            Ccy[c, j] = s
-    for i in range(m):
-        for j in range(m):
-            s = R[i, j]
-            for k in range(n):
-                if H[i, k] != 0.0:
-                    s += H[i, k] * Cxy[k, j]
-            for c in range(nc):
-                s += hc[i, c] * Ccy[c, j]
-            S_out[i, j] = s
-    for i in range(m):
-        for j in range(i):
-            a = 0.5 * (S_out[i, j] + S_out[j, i])
-            S_out[i, j] = a
-            S_out[j, i] = a
-    Si = np.empty((m, m))
-    if m == 1:
-        if not S_out[0, 0] > 0.0:
-            return -1.0
-        Si[0, 0] = 1.0 / S_out[0, 0]
-    elif m == 2:
-        det = S_out[0, 0] * S_out[1, 1] - S_out[0, 1] * S_out[1, 0]
-        if not (S_out[0, 0] > 0.0 and det > 0.0):
-            return -1.0
-        Si[0, 0] = S_out[1, 1] / det
-        Si[1, 1] = S_out[0, 0] / det
-        Si[0, 1] = Si[1, 0] = -S_out[0, 1] / det
-    else:
-        L = S_out.copy()
-        if not cholesky_inplace(L):
-            return -1.0
-        col = np.empty(m)
-        for j in range(m):
-            col[:] = 0.0
-            col[j] = 1.0
-            cholesky_solve_inplace(L, col)
-            for i in range(m):
-                Si[i, j] = col[i]
-    nis = 0.0
-    for i in range(m):
-        for j in range(m):
-            nis += y[i] * Si[i, j] * y[j]
-    K = np.zeros((n, m))
-    for i in range(n):
-        if keep[i] == 0.0:
-            continue
-        for j in range(m):
-            s = 0.0
-            for k in range(m):
-                s += Cxy[i, k] * Si[k, j]
-            K[i, j] = s
-    for i in range(n):
-        s = 0.0
-        for j in range(m):
-            s += K[i, j] * y[j]
-        dx[i] += s
-    KS = np.zeros((n, m))
-    for i in range(n):
-        for j in range(m):
-            s = 0.0
-            for k in range(m):
-                s += K[i, k] * S_out[k, j]
-            KS[i, j] = s
-    for i in range(n):
-        for j in range(i, n):
-            s = P[i, j]
-            for k in range(m):
-                s += -K[i, k] * Cxy[j, k] - Cxy[i, k] * K[j, k] + KS[i, k] * K[j, k]
-            P[i, j] = s
-            P[j, i] = s
-    for i in range(n):
-        for c in range(nc):
-            s = 0.0
-            for k in range(m):
-                s += K[i, k] * Ccy[c, k]
-            pxc[i, c] -= s
-    return nis
-
-
 @numba.njit(cache=True)
 def _update_c(P, pxc, pcc, x, bias, dx, y, H, hc, R, S, gate, vertical, P_save, pxc_save, keep):
     """One gated Schmidt update (:func:`schmidt_update`) and closed-loop correction; NIS."""
@@ -639,31 +432,6 @@ def _update_c(P, pxc, pcc, x, bias, dx, y, H, hc, R, S, gate, vertical, P_save, 
     reset_frame(P, pxc, dx)
     correct(x, bias, dx, vertical)
     return nis
-
-
-@numba.njit(cache=True)
-def reset_frame(P, pxc, dx):
-    """Heading-frame reset for the correction ``dx`` (15,), which moves the estimate by ``-dx``.
-
-    With ``d`` the horizontal move of the position (``-dx[0:2]``, NED m) or the velocity
-    (``-dx[3:5]``, m/s): ``P <- G P G^T``, ``pxc <- G pxc`` with ``G = I + E``, E holding
-    ``d x e_D = (d_E, -d_N, 0)`` in the dr and dv rows, column psi_D (module docstring).
-    The vertical moves do not enter, so a held vertical channel needs no special case.
-    """
-    n = P.shape[0]
-    nc = pxc.shape[1]
-    yaw = PSI + 2
-    for row in (DR, DV):
-        m0, m1 = -dx[row + 1], dx[row]  # d x e_D with d = -dx
-        for c in range(n):  # A = G P: rows of the block
-            P[row, c] += m0 * P[yaw, c]
-            P[row + 1, c] += m1 * P[yaw, c]
-        for r in range(n):  # A G^T: columns of the block
-            P[r, row] += m0 * P[r, yaw]
-            P[r, row + 1] += m1 * P[r, yaw]
-        for c in range(nc):
-            pxc[row, c] += m0 * pxc[yaw, c]
-            pxc[row + 1, c] += m1 * pxc[yaw, c]
 
 
 @numba.njit(cache=True)

@@ -254,3 +254,21 @@ def joseph_update_inplace(dx: Array, P: Array, y: Array, H: Array, R: Array, S_o
             P[i, j] = s
             P[j, i] = s
     return nis
+
+
+@numba.njit(cache=True)
+def sparse_left_mul(Phi, X, pattern, out):
+    """Set ``out = Phi X`` for a sparse (15, 15) ``Phi``; ``X`` and ``out`` (15, m).
+
+    Row i of ``Phi`` is non-zero only in the column ranges ``pattern[i, 0:2]`` and
+    ``pattern[i, 2:4]``.
+    """
+    for i in range(Phi.shape[0]):
+        lo1, hi1, lo2, hi2 = pattern[i, 0], pattern[i, 1], pattern[i, 2], pattern[i, 3]
+        for j in range(X.shape[1]):
+            s = 0.0
+            for k in range(lo1, hi1):
+                s += Phi[i, k] * X[k, j]
+            for k in range(lo2, hi2):
+                s += Phi[i, k] * X[k, j]
+            out[i, j] = s
