@@ -571,14 +571,12 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             n_log = _log(k, ZARU, y3, S3, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
             dcm_jit(x, C)
         if nhc_flag[k]:
+            v_x = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
             # Tyre slip: the NHC point moves sideways by slip * omega_z * v_x.
-            z2[0] = nhc_z[k, 0] + nhc_slip[0] * (gyro[k, 2] - bias[5]) * (
-                C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
-            )
+            z2[0] = nhc_z[k, 0] + nhc_slip[0] * (gyro[k, 2] - bias[5]) * v_x
             z2[1] = nhc_z[k, 1]
-            speed = abs(C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5])
             for i in range(2):
-                s2[i] = nhc_sigma[i] + nhc_sigma_speed[i] * speed
+                s2[i] = nhc_sigma[i] + nhc_sigma_speed[i] * abs(v_x)
             body_velocity_model(x, C, bias, wlev, nhc_lever, rows_nhc, z2, s2, y2, H2, R2)
             add_lever_gyro_noise(R2, rows_nhc, nhc_lever, lever_sigma)
             nis = _update_c(
