@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ins.kalman import cholesky_inplace, cholesky_solve_inplace, sparse_left_mul
-from ins.measurements import DR, DV, N_STATES, PSI
+from ins.measurements import BG, DR, DV, N_STATES, PSI
 
 if TYPE_CHECKING:
     from ins.errorstate import FilterNoise
@@ -111,6 +111,31 @@ def consider_propagate(P, Phi, pxc, pcc, C, w, fd, dt, pattern, A):
         row = (PSI + r) if r < 3 else (DV + r - 3)
         for c in range(lo, hi):
             pxc[row, c] += G[r, c] * pcc[c]
+
+
+@numba.njit(cache=True)
+def lever_consider_columns(H, w, hc):
+    """Gyro scale-factor and misalignment columns ``hc`` (k, nc) of a lever-arm term.
+
+    A body-velocity measurement at a lever arm predicts ``(w^ x l)`` with the compensated
+    rate; the rate error ``dw_i = s_i w_i + m_ij w_j`` enters exactly as the gyro-bias
+    error does, so its columns are the bias columns of ``H`` (k, 15) times the rate:
+    ``hc[:, 1+i] = H[:, BG+i] w_i``, ``hc[:, 4+q] = H[:, BG+i] w_j`` for pair q = (i, j).
+    Only the gyro columns (1-9) are written.
+
+    ``w`` (3,) must be a rate whose noise is independent of the innovation's: the filter
+    passes the compensated rate of two samples back. With the rate of the lever term itself
+    the product ``K y`` carries ``hc y``, whose noise part has the mean ``H_bg^2 sigma_w^2``
+    whatever the rate: an errors-in-variables bias, of one sign set by the accumulated yaw
+    (through ``pxc``). Measured on the corner-stop drive of tests/test_aids.py with gyro
+    white noise alone: the final heading 4.7-5.3 deg off on every seed with the lever
+    term's rate, 0.8-1.1 deg with the lagged one (0.5-1.4 deg without the columns).
+    """
+    for r in range(H.shape[0]):
+        for i in range(3):
+            hc[r, 1 + i] = H[r, BG + i] * w[i]
+        for q in range(6):
+            hc[r, 4 + q] = H[r, BG + _MIS_PAIRS[q, 0]] * w[_MIS_PAIRS[q, 1]]
 
 
 @numba.njit(cache=True)

@@ -78,12 +78,14 @@ went from 3.5 to 2.7 (89 to 99 % of the epochs in the 95 % band).
 
 Lever arms (NHC, odometer): ``omega x l`` uses the rate at the state's time, the point
 sample itself, or for interval means ``1.5 w_k - 0.5 w_(k-1)``. The gyro scale-factor and
-misalignment errors this term carries are left out of the consider columns. Tried twice,
-the second time with the heading mode kept in the propagation: the corner-stop test in
-tests/test_aids.py then ends with its heading 3-7 deg off on every seed, the same way
-(against -3 to +1.4 deg without them), and its position NEES rises from 3.9 to 7.6 (not
-understood yet; on the bench they took the 60-seed median final error of zupt+nhc+odo
-from 1.72 to 1.46 m).
+misalignment errors this term carries are consider columns of the update
+(:func:`ins.consider.lever_consider_columns`), built from the rate of two samples back: with
+the lever term's own rate the gain multiplies that rate's noise by itself, and the heading
+drifts one way (measured on the corner-stop drive of tests/test_aids.py, 12 seeds: the
+final heading 3-7 deg off on every seed and the position NEES 7.6; with the lagged rate the
+NEES means are 3.7 / 2.9 / 2.9, position / velocity / attitude, against 3.9 / 3.0 / 3.1
+without the columns). On ``triangle-3-stops`` (30 seeds) the columns took the median final
+error of zupt+nhc from 2.19 to 2.07 m and of zupt+nhc+odo from 1.60 to 1.47 m.
 """
 
 from __future__ import annotations
@@ -100,6 +102,7 @@ from ins.consider import (
     N_CONSIDER,
     consider_propagate,
     consider_variances,
+    lever_consider_columns,
     reset_frame,
     schmidt_update,
 )
@@ -142,7 +145,8 @@ Array = NDArray[np.float64]
 
 __all__ = [
     "DR", "DV", "PSI", "BA", "BG", "N_STATES", "N_CONSIDER", "STATE_LABELS",
-    "consider_propagate", "consider_variances", "reset_frame", "schmidt_update",
+    "consider_propagate", "consider_variances", "lever_consider_columns", "reset_frame",
+    "schmidt_update",
 ]  # fmt: skip
 
 #: Column labels of the error state with units, as in nav_sigma.csv.
@@ -465,7 +469,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
 ):  # fmt: skip
     """Run the closed-loop error-state filter over a block of samples, in place.
 
-    State ``x`` (10,), strapdown memory ``mem`` (14,), bias estimates ``bias`` (6,),
+    State ``x`` (10,), strapdown memory ``mem`` (MEM_SIZE,), bias estimates ``bias`` (6,),
     covariance ``P`` (15, 15) are updated. ``t`` (n,), ``gyro``/``accel`` (n, 3) raw
     samples; the schedule arrays as :class:`ins.measurements.Schedule`. Row k of
     ``out_x`` (n, 10), ``out_bias`` (n, 6), ``out_sig`` (n, 15) holds the state after
@@ -510,7 +514,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     # Lever-arm terms omega x l need the rate at the state's time: a point sample is that
     # rate; an interval mean is the rate half a sample earlier, so extrapolate it to the
     # interval's end, w(t_k) = 1.5 w_k - 0.5 w_(k-1) (its white noise grows by sqrt(2.5)).
+    # The consider columns of those terms (lever_consider_columns) take the rate of two
+    # samples back, whose noise is independent of the innovation's (lever_mem[4:7]).
     wlev = np.empty(3)
+    wjac = np.empty(3)
     lever_sigma = gyro_sigma.copy()
     if kind != KIND_POINT:
         lever_sigma *= math.sqrt(2.5)
@@ -521,8 +528,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 wlev[i] = gyro[k, i]
             else:
                 wlev[i] = 1.5 * gyro[k, i] - 0.5 * lever_mem[i]
+            wjac[i] = (lever_mem[4 + i] if lever_mem[3] > 1.0 else wlev[i]) - bias[3 + i]
+            lever_mem[4 + i] = lever_mem[i]
             lever_mem[i] = gyro[k, i]
-        lever_mem[3] = 1.0
+        lever_mem[3] = min(lever_mem[3] + 1.0, 2.0)
         for i in range(3):
             w[i] = gyro[k, i] - bias[3 + i]
             f[i] = accel[k, i] - bias[i]
@@ -579,6 +588,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 s2[i] = nhc_sigma[i] + nhc_sigma_speed[i] * abs(v_x)
             body_velocity_model(x, C, bias, wlev, nhc_lever, rows_nhc, z2, s2, y2, H2, R2)
             add_lever_gyro_noise(R2, rows_nhc, nhc_lever, lever_sigma)
+            lever_consider_columns(H2, wjac, hc2)
             nis = _update_c(
                 P, pxc, pcc, x, bias, dx, y2, H2, hc2, R2, S2, gate, vertical, P_save, pxc_save,
                 keep_all,
@@ -599,6 +609,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 y1[0] += odo_slip[0] * (fwd_now - fwd_prev) / dt
             # The speed carries the odometer scale error: y = ... - c z (consider param 0).
             hc_odo[0, 0] = -z1[0]
+            lever_consider_columns(H1, wjac, hc_odo)
             nis = _update_c(
                 P, pxc, pcc, x, bias, dx, y1, H1, hc_odo, R1, S1, gate, vertical, P_save, pxc_save,
                 keep_all,
@@ -816,7 +827,7 @@ class ErrorStateFilter:
         self.t = float(t0)
         self.n_seen = 0
         #: previous raw gyro sample (3) and a flag, for the lever-arm rate (filter_loop)
-        self.lever_mem = np.zeros(4)
+        self.lever_mem = np.zeros(7)
 
     def run(
         self,

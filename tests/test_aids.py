@@ -543,8 +543,9 @@ def corner_mc():
 @pytest.mark.parametrize("block", [slice(0, 3), slice(3, 6), slice(6, 9), slice(8, 9)],
                          ids=["pos", "vel", "att", "yaw"])  # fmt: skip
 def test_stops_in_the_corners_keep_the_nees_in_the_chi_square_band(corner_mc, block):
-    # Measured: mean NEES 3.9 / 3.1 / 3.1 / 0.6 (pos, vel, att, yaw), in band 1.00, 0.94,
+    # Measured: mean NEES 3.7 / 2.9 / 2.9 / 0.6 (pos, vel, att, yaw), in band 1.00, 0.94,
     # 1.00, 1.00. Without the heading-frame reset (errorstate.reset_frame): 6.7 / 5.4 / 5.9
-    # / 3.4, in band 0.31-0.50.
+    # / 3.4, in band 0.31-0.50. With the lever-arm consider columns built from the lever
+    # term's own rate (consider.lever_consider_columns): 7.6 / 4.6 / 5.2 / 1.6.
     frac, mean = _nees_band_fraction(corner_mc, block)
     assert frac >= 0.9, (frac, mean)

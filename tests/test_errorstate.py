@@ -5,6 +5,7 @@ import pytest
 
 from ins import attitude, earth, kalman
 from ins import errorstate as es
+from ins import measurements as ms
 from ins import strapdown as sd
 
 # --- an independent, complex-step friendly copy of the nonlinear model -------------------
@@ -266,6 +267,39 @@ def test_schmidt_update_is_the_augmented_update_with_the_parameters_not_correcte
     assert np.allclose(dx, (K @ y)[:15], rtol=1e-9, atol=1e-15)
     assert np.allclose(P, Pa_new[:15, :15], rtol=1e-8, atol=1e-15)
     assert np.allclose(pxc, Pa_new[:15, 15:], rtol=1e-8, atol=1e-15)
+
+
+@pytest.mark.parametrize("rows", [[0], [1, 2], [0, 1, 2]])
+def test_lever_consider_columns_are_the_derivative_of_the_lever_term(rows):
+    # The measured rate carries dw_i = s_i w_i + m_ij w_j; the prediction moves by
+    # (dw x l). Central differences of the measurement model in each parameter.
+    x, bias, _, w_m, _ = _nominal(4)
+    C = attitude.dcm_from_quat(x[6:10])
+    lever = np.array([-1.1, 0.2, 0.6])
+    rows = np.array(rows)
+    k, nc = rows.size, es.N_CONSIDER
+    w = w_m - bias[3:] + np.array([0.1, -0.2, 0.6])  # a turn
+    z, sig = np.zeros(k), np.full(k, 0.01)
+
+    def predict(dw):
+        y, H, R = np.empty(k), np.empty((k, 15)), np.empty((k, k))
+        ms.body_velocity_model(x, C, bias, w + bias[3:] + dw, lever, rows, z, sig, y, H, R)
+        return y, H
+
+    _, H = predict(np.zeros(3))
+    hc = np.zeros((k, nc))
+    es.lever_consider_columns(H, w, hc)
+    pairs = [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)]
+    h = 1e-4
+    for c in range(nc):
+        S = np.zeros((3, 3))
+        if 1 <= c <= 3:
+            S[c - 1, c - 1] = 1.0
+        elif 4 <= c <= 9:
+            S[pairs[c - 4]] = 1.0
+        fd = (predict(h * S @ w)[0] - predict(-h * S @ w)[0]) / (2 * h)
+        assert np.allclose(hc[:, c], fd, rtol=1e-6, atol=1e-12), c
+    assert np.any(hc[:, 1:10])
 
 
 def test_consider_propagation_is_the_augmented_propagation():
