@@ -289,9 +289,13 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # contact's bounce (0.021 m/s rms, correlated over 0.15 s) and slip residual are
         # correlated, so each update is nearly independent. Vertical: the bounce grows with
         # speed, 0.0055 + 0.006 |v_x| m/s (constraint_stats' nhc_vertical_fit_m_s, seeds
-        # 1-3: a 0.0042-0.0067, b 0.0055-0.0062); lateral 0.015 m/s, far above the
+        # 1-3: a 0.0042-0.0067, b 0.0055-0.0062); lateral 0.007 m/s, above the
         # contact's 0.0006 m/s, because it also carries IMU errors the filter does not
-        # model (0.005 and 0.01 m/s made it overconfident).
+        # model. Measured on triangle-3-stops (60 seeds), with the gyro scale factor and
+        # misalignment of the lever term as consider columns: 0.015 / 0.010 / 0.007 m/s
+        # gave zupt+nhc+odo a median final error of 1.47 / 1.41 / 1.38 m (NHC NIS 1.05 /
+        # 1.11 / 1.18 of 2); below 0.007 the zupt+nhc run turns overconfident (0.005:
+        # position NEES in band 0.75, final error 2.37 m on seeds 1-30).
         # The NHC slip: the rear contact's lateral velocity per omega_z v_x
         # (constraint_stats fits -0.011 s); the odometer slip: the driven rear wheels'
         # extra speed per forward acceleration (odometer.slip_fit: 0.0015-0.0021 s on
@@ -299,7 +303,7 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         "aid_config": AidConfig(
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
             zupt_sigma_m_s=0.0015,
-            nhc_sigma_m_s=(0.015, 0.0055),
+            nhc_sigma_m_s=(0.007, 0.0055),
             nhc_sigma_per_speed=(0.0, 0.006),
             nhc_interval_s=0.4,
             nhc_slip_s=-0.011,
