@@ -13,18 +13,19 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band): NEES means
-2.65 / 3.21 / 2.71 (position, velocity, attitude; 3 expected), 94 / 42 / 99 % of the epochs
-in band; NIS means ZUPT 0.39 (3), ZARU 2.86 (3), NHC 1.06 (2), odometer 1.03 (1), 0 / 94 /
-20 / 85 % in band. What is left: the additive velocity error carries the second order
-v psi^2/2 of a 7.0 deg rms heading error late in the run (rotation-consistent, the velocity
-NEES is 1.9); at rest the IMU does not see the sway the ZUPT sigma covers, so its NIS is
-small; the NHC's lateral sigma is three times its innovations.
+2.67 / 2.67 / 2.67 (position, velocity, attitude; 3 expected), 92 / 49 / 98 % of the epochs
+in band; NIS means ZUPT 0.39 (3), ZARU 2.86 (3), NHC 1.18 (2), odometer 1.03 (1), 0 / 94 /
+30 / 85 % in band. What is left: at rest the velocity NEES is 0.77 and the ZUPT NIS small,
+because the A/D holds one code there and the accelerometer's white noise, which sets the
+filter's velocity sigma, is not there (the truth moves 0.04 mm/s); the additive velocity
+error carries the second order v psi^2/2 of a 6.1 deg rms heading error late in the run;
+the NHC's lateral sigma still exceeds its innovations.
 
 Ranking: since the filter models the offset the A/D holds at rest, ZUPT alone ends as close
-to the mark as ZUPT with the NHC (seeds 1-30: 1.62 and 2.19 m; seeds 1-60: 1.88 and 1.97
-m, rms 2.77 and 2.43 m), while the NHC halves the 2drms over the run (5.7 to 3.3 m). With
-the paper's gyros the final error is the heading drift of their 1 % scale factor; with it
-and the misalignment off, the NHC also pays at the end (1.45 to 0.86 m).
+to the mark as ZUPT with the NHC (seeds 1-30: 1.62 and 2.03 m; seeds 1-60: 1.88 and 1.93
+m; seeds 31-60: 2.32 and 1.77 m), while the NHC halves the 2drms over the run (5.7 to 3.1
+m). With the paper's gyros the final error is the heading drift of their 1 % scale factor;
+with it and the misalignment off, the NHC also pays at the end (1.45 to 0.86 m).
 """
 
 import pytest
@@ -82,7 +83,8 @@ def test_nees_stays_within_two_and_a_half_times_its_dof(monte_carlo):
     # (position, velocity, attitude) before the consider parameters, 7.2, 13.3, 10.8
     # before the heading-frame reset, the channel delays and the wheel slips; 3.7, 4.8, 4.6
     # before the NHC spacing; 3.5, 4.7, 4.5 before the propagated heading mode, the bounce
-    # per speed and the A/D rest offset; now 2.65, 3.21, 2.71.
+    # per speed and the A/D rest offset; 2.65, 3.21, 2.71 before the lever-arm consider
+    # columns; now 2.67, 2.67, 2.67.
     _, summary = monte_carlo
     cons = summary["aids"]["zupt+nhc+odo"]["consistency"]
     for block in mc.BLOCKS:
@@ -102,8 +104,8 @@ def test_each_aid_lowers_the_median_final_error(monte_carlo):
 
 
 def test_each_aid_lowers_the_median_2drms(monte_carlo):
-    # Over the whole run each aid pays (seeds 1-30: none 2464, zupt 5.7, zupt+nhc 3.3,
-    # zupt+nhc+odo 2.5 m), whatever the last stop's error says (docstring).
+    # Over the whole run each aid pays (seeds 1-30: none 2464, zupt 5.7, zupt+nhc 3.1,
+    # zupt+nhc+odo 2.2 m), whatever the last stop's error says (docstring).
     _, summary = monte_carlo
     err = [summary["aids"][a]["median_twodrms_m"] for a in AID_SETS]
     table = dict(zip(AID_SETS, err, strict=True))
