@@ -503,8 +503,8 @@ def _corner_profile(t):
     return u, du, -kappa * u
 
 
-@pytest.fixture(scope="module")
-def corner_mc():
+def _corner_runs(body_aids=True):
+    """12 seeded runs of the corner-stop drive; ``body_aids=False``: ZUPT and ZARU only."""
     n = int(_corner_segments()[1] / DT)
     t = np.arange(1, n + 1) * DT
     gyro_true, accel_true = _true_samples(n, _corner_profile)
@@ -530,6 +530,9 @@ def corner_mc():
         sch = _schedule(still, meas, n, sig)
         sch.gnss_flag[:] = False
         sch.nhc_lever = CORNER_LEVER
+        if not body_aids:
+            sch.nhc_flag[:] = False
+            sch.odo_flag[:] = False
         out = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free").run(
             t, gyro, accel, sch, record_cov=True
         )
@@ -540,6 +543,16 @@ def corner_mc():
     return runs
 
 
+@pytest.fixture(scope="module")
+def corner_mc():
+    return _corner_runs()
+
+
+@pytest.fixture(scope="module")
+def corner_zupt_only():
+    return _corner_runs(body_aids=False)
+
+
 @pytest.mark.parametrize("block", [slice(0, 3), slice(3, 6), slice(6, 9), slice(8, 9)],
                          ids=["pos", "vel", "att", "yaw"])  # fmt: skip
 def test_stops_in_the_corners_keep_the_nees_in_the_chi_square_band(corner_mc, block):
@@ -548,4 +561,32 @@ def test_stops_in_the_corners_keep_the_nees_in_the_chi_square_band(corner_mc, bl
     # / 3.4, in band 0.31-0.50. With the lever-arm consider columns built from the lever
     # term's own rate (consider.lever_consider_columns): 7.6 / 4.6 / 5.2 / 1.6.
     frac, mean = _nees_band_fraction(corner_mc, block)
+    assert frac >= 0.9, (frac, mean)
+
+
+ZUPT_ONLY_POSITION = pytest.mark.xfail(
+    strict=True,
+    reason="the velocity rows of the heading-frame reset at the stops (see the test)",
+)
+
+
+@pytest.mark.parametrize(
+    "block",
+    [pytest.param(slice(0, 3), marks=ZUPT_ONLY_POSITION), slice(3, 6), slice(6, 9), slice(8, 9)],
+    ids=["pos", "vel", "att", "yaw"],
+)
+def test_stops_in_the_corners_with_zupt_alone_keep_the_nees_in_the_chi_square_band(
+    corner_zupt_only, block
+):
+    # The same drive with ZUPT and ZARU only. Measured: mean NEES 5.06 / 2.64 / 2.90 / 0.78
+    # (pos, vel, att, yaw), in band 0.60, 0.96, 1.00, 1.00. Without the velocity rows of
+    # consider.reset_frame at the standstill updates the position passes (3.50, in band
+    # 1.00; median final error 2.59 m against 2.72 m). The reset's velocity rows assume the
+    # heading enters the velocity error as psi x v^, as it does when the NHC or the
+    # odometer holds the velocity to the body axes (the same drive with the NHC and no
+    # odometer needs them: position NEES 4.28 without, 3.78 with). Unaided between stops,
+    # the heading enters as the integral of f x psi. On the bench, though, dropping them
+    # takes ZUPT alone from 1.62 to 3.41 m median final error on triangle-3-stops (seeds
+    # 1-30; position NEES in band 0.39 -> 0.85): not understood yet, so not changed.
+    frac, mean = _nees_band_fraction(corner_zupt_only, block)
     assert frac >= 0.9, (frac, mean)
