@@ -587,6 +587,9 @@ def test_stops_in_the_corners_with_zupt_alone_keep_the_nees_in_the_chi_square_ba
     # odometer needs them: position NEES 4.28 without, 3.78 with). Unaided between stops,
     # the heading enters as the integral of f x psi. On the bench, though, dropping them
     # takes ZUPT alone from 1.62 to 3.41 m median final error on triangle-3-stops (seeds
-    # 1-30; position NEES in band 0.39 -> 0.85): not understood yet, so not changed.
+    # 1-30; position NEES in band 0.39 -> 0.85): not understood yet, so not changed. The
+    # gap needs the bench's gyro scale factor (with it and the misalignment off: 1.45 against
+    # 1.60 m), but a 3 % scale factor here does not reproduce it (the reset still costs:
+    # 5.34 against 3.97 m).
     frac, mean = _nees_band_fraction(corner_zupt_only, block)
     assert frac >= 0.9, (frac, mean)
