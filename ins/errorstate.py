@@ -826,7 +826,8 @@ class ErrorStateFilter:
         self.pxc = np.zeros((N_STATES, N_CONSIDER))
         self.t = float(t0)
         self.n_seen = 0
-        #: previous raw gyro sample (3) and a flag, for the lever-arm rate (filter_loop)
+        #: for the lever-arm terms (filter_loop): the previous raw gyro sample (3), how many
+        #: samples were seen (0, 1, 2 = two or more) and the raw sample before that (3)
         self.lever_mem = np.zeros(7)
 
     def run(
