@@ -16,22 +16,28 @@ failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band): 
 2.67 / 2.67 / 2.67 (position, velocity, attitude; 3 expected), 92 / 49 / 98 % of the epochs
 in band; NIS means ZUPT 0.39 (3), ZARU 2.86 (3), NHC 1.18 (2), odometer 1.03 (1), 0 / 94 /
 30 / 85 % in band. What is left: at rest the velocity NEES is 0.77 and the ZUPT NIS small,
-because the A/D holds one code there and the accelerometer's white noise, which sets the
-filter's velocity sigma, is not there (the truth moves 0.04 mm/s); the additive velocity
-error carries the second order v psi^2/2 of a 6.1 deg rms heading error late in the run;
-the NHC's lateral sigma still exceeds its innovations.
+because the ZUPT sigma (1.5 mm/s) is 5-15 times what the car does where the detector fires
+(0.1 mm/s rms), and a tighter one moves the position at the stops (0.3 mm/s: the final
+error of zupt+nhc+odo 1.63 -> 2.27 m, seeds 1-10). The accelerometer noise is there at rest
+(against a noise-free re-sensing: 0.9-3.1 mm/s^2/sqrt(Hz) by axis, the model 1.9-2.6), but
+one sample carries less of it than the density says (the low-pass and the delay
+interpolation correlate neighbours), so even a tight ZUPT at every sample has a NIS of
+1.04 of 3; the additive velocity error carries the second order v psi^2/2 of a 6.1 deg rms
+heading error late in the run; the NHC's lateral sigma still exceeds its innovations.
 
 Ranking: since the filter models the offset the A/D holds at rest, ZUPT alone ends as close
-to the mark as ZUPT with the NHC (seeds 1-30: 1.62 and 2.03 m; seeds 1-60: 1.88 and 1.93
-m; seeds 31-60: 2.32 and 1.77 m), while the NHC halves the 2drms over the run (5.7 to 3.1
-m). With the paper's gyros the final error is the heading drift of their 1 % scale factor;
-with it and the misalignment off, the NHC also pays at the end (1.45 to 0.86 m). ZUPT
-alone owes its final error to the ZARU at the stops: it learns the gyro bias there, and
-through the bias's correlation with the position the filter takes back the position drift
-that bias caused (with the ZARU's position gain zeroed, ZUPT alone ends at 2.86 m on seeds
-1-30). With the NHC that correction does not pay (zeroed: zupt+nhc 2.03 -> 1.80 m). The
-accelerometer's scale factor and misalignment cost zupt+nhc heading through the NHC: with
-them off in the data, its final heading error is 6.6 deg rms instead of 8.1.
+to the mark as ZUPT with the NHC (seeds 1-30: 1.62 and 2.03 m; seeds 1-60: 1.88 and 1.93 m;
+seeds 31-60: 2.32 and 1.77 m), while the NHC halves the 2drms over the run (5.7 to 3.1 m).
+With the paper's gyros the final error is the heading drift of their 1 % scale factor; with
+it and the misalignment off the NHC still does not pay at the end (30 seeds: zupt 1.15,
+zupt+nhc 1.61 m), and its heading ends -2.9 deg off on average, mostly through the
+accelerometer's scale factor (off too: -1.4 deg, 20 seeds). ZUPT alone owes its final error
+to the ZARU at the stops: it learns the gyro bias there, and through the bias's correlation
+with the position the filter takes back the position drift that bias caused (with the
+ZARU's position gain zeroed, ZUPT alone ends at 2.86 m on seeds 1-30). With the NHC that
+correction does not pay (zeroed: zupt+nhc 2.03 -> 1.80 m). The accelerometer's scale factor
+and misalignment cost zupt+nhc heading through the NHC: with them off in the data, its
+final heading error is 6.6 deg rms instead of 8.1.
 """
 
 import pytest
