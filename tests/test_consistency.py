@@ -30,14 +30,14 @@ to the mark as ZUPT with the NHC (seeds 1-30: 1.62 and 2.03 m; seeds 1-60: 1.88 
 seeds 31-60: 2.32 and 1.77 m), while the NHC halves the 2drms over the run (5.7 to 3.1 m).
 With the paper's gyros the final error is the heading drift of their 1 % scale factor; with
 it and the misalignment off the NHC still does not pay at the end (30 seeds: zupt 1.15,
-zupt+nhc 1.61 m), and its heading ends -2.9 deg off on average, mostly through the
-accelerometer's scale factor (off too: -1.4 deg, 20 seeds). ZUPT alone owes its final error
-to the ZARU at the stops: it learns the gyro bias there, and through the bias's correlation
-with the position the filter takes back the position drift that bias caused (with the
-ZARU's position gain zeroed, ZUPT alone ends at 2.86 m on seeds 1-30). With the NHC that
-correction does not pay (zeroed: zupt+nhc 2.03 -> 1.80 m). The accelerometer's scale factor
-and misalignment cost zupt+nhc heading through the NHC: with them off in the data, its
-final heading error is 6.6 deg rms instead of 8.1.
+zupt+nhc 1.61 m), and its heading ends -2.9 deg off on average (se 0.9; with the
+accelerometer's scale factor off too: -1.4 deg, se 0.9, 20 seeds). ZUPT alone owes its
+final error to the ZARU at the stops: it learns the gyro bias there, and through the bias's
+correlation with the position the filter takes back the position drift that bias caused
+(with the ZARU's position gain zeroed, ZUPT alone ends at 2.86 m on seeds 1-30). With the
+NHC that correction does not pay (zeroed: zupt+nhc 2.03 -> 1.80 m). The accelerometer's
+scale factor and misalignment cost zupt+nhc heading through the NHC: with them off in the
+data, its final heading error is 6.6 deg rms instead of 8.1.
 """
 
 import pytest
