@@ -67,9 +67,11 @@ deg over an error of 6.4 deg, and the position NEES went from 3.5 to 2.8 (75 to 
 the epochs in the 95 % band).
 
 Rest offset. An A/D whose input noise is well below one count (the paper's accelerometers:
-0.15 counts) holds one code at a standstill, off the true value by a constant of up to half
-a count; the bias a standstill estimates includes it, and it changes whenever the car starts
-or stops (vibration then dithers the converter, or the new rest holds another code). The
+0.15 counts) has a mean output at a standstill off the true value by a constant of up to half
+a count (one code held where the rest value sits mid-code, a smaller offset near a code
+edge, where the noise still toggles it); the bias a standstill estimates includes it, and it
+changes whenever the car starts or stops (vibration then dithers the converter, or the new
+rest sits elsewhere in its code). The
 schedule flags those samples (``rest_change``) and the loop adds the offset's variance
 (:meth:`ins.imu_model.ImuErrorModel.rest_offset_sigmas`) to the bias covariance there.
 Measured on ``triangle-3-stops`` (30 seeds, zupt+nhc+odo): the tilt NEES was 1.4 times its

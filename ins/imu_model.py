@@ -19,9 +19,11 @@ rate and specific force.
 Quantisation (default 0: none): ``*_quantisation_*`` is the output step of one A/D count.
 Its noise ``q^2/12`` is in the sample sigma when the input noise dithers the converter. When
 it does not (the input noise is well below one count, as for the paper's accelerometers on
-a 12-bit board), a standing IMU holds one code and its output is off by a constant up to
-half a count: the bias that a standstill estimates includes it, and the offset changes
-whenever the car starts or stops (:meth:`ImuErrorModel.rest_offset_sigmas`).
+a 12-bit board), the mean output of a standing IMU is off by a constant up to half a
+count (one code is held where the rest value sits mid-code; near a code edge the noise
+still toggles it, and the offset is smaller): the bias that a standstill estimates includes
+it, and the offset changes whenever the car starts or stops
+(:meth:`ImuErrorModel.rest_offset_sigmas`).
 """
 
 from __future__ import annotations
