@@ -170,6 +170,26 @@ class NavConfig:
     vertical: str = param(
         "damped", "vertical channel: free, damped or hold", choices=("free", "damped", "hold")
     )
+    estimate_scale_factors: str = param(
+        "none",
+        "IMU scale factors the filter estimates instead of only considering them: none or a "
+        "'+'-list of gx, gy, gz, ax, ay, az",
+    )
+
+    def validate(self) -> None:
+        """Check the aid set and the estimated scale factors."""
+        from ins.aids import parse_aids, parse_scale_factors
+
+        for key, parse in (("aids", parse_aids), ("estimate_scale_factors", parse_scale_factors)):
+            try:
+                parse(getattr(self, key))
+            except ValueError:
+                expected = (
+                    "none or a '+'-list of paper, zupt, nhc, odo, gnss, mark"
+                    if key == "aids"
+                    else "none or a '+'-list of distinct gx, gy, gz, ax, ay, az"
+                )
+                raise ConfigError(f"nav.{key}", getattr(self, key), expected) from None
 
 
 @dataclass(frozen=True)

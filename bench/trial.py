@@ -308,6 +308,7 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
             nhc_interval_s=0.4,
             nhc_slip_s=-0.011,
             odo_slip_s=0.0018,
+            estimate_scale_factors=scenario.nav.estimate_scale_factors,
         )
     }
     from bench import gnss
@@ -352,10 +353,11 @@ def _delay_arg(text: str) -> list[float]:
 
 
 #: the AidConfig fields imu.json's "vehicle" block carries (besides the NHC lever arm),
-#: written by the trial and read back by ``insbench nav``
+#: written by the trial and read back by ``insbench nav`` (with the filter's estimated scale
+#: factors, so that the log is re-navigated as the trial navigated it)
 VEHICLE_KEYS = (
     "zupt_sigma_m_s", "nhc_sigma_m_s", "nhc_sigma_per_speed", "nhc_interval_s", "nhc_slip_s",
-    "odo_slip_s",
+    "odo_slip_s", "estimate_scale_factors",
 )  # fmt: skip
 
 
@@ -434,7 +436,13 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         aux["aid_config"] = AidConfig(
             nhc_lever_b=tuple(float(v) for v in vehicle.get("nhc_lever_b_m", (0.0, 0.0, 0.0))),
             **{
-                k: (tuple(float(x) for x in v) if isinstance(v, list) else float(v))
+                k: (
+                    tuple(float(x) for x in v)
+                    if isinstance(v, list)
+                    else v
+                    if isinstance(v, str)
+                    else float(v)
+                )
                 for k, v in vehicle.items()
                 if k in VEHICLE_KEYS
             },

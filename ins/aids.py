@@ -61,6 +61,25 @@ def parse_aids(text: str) -> frozenset[str]:
     return frozenset(names)
 
 
+#: scale-factor names of :func:`parse_scale_factors` and their consider indices
+#: (ins.consider.N_CONSIDER): gyro x, y, z, accelerometer x, y, z
+SCALE_FACTORS = {"gx": 1, "gy": 2, "gz": 3, "ax": 10, "ay": 11, "az": 12}
+
+
+def parse_scale_factors(text: str) -> list[int]:
+    """Consider indices of ``none`` or a '+'-list of :data:`SCALE_FACTORS` names."""
+    names = [p.strip().lower() for p in str(text).split("+")]
+    if names == ["none"]:
+        return []
+    unknown = [p for p in names if p not in SCALE_FACTORS]
+    if unknown or len(set(names)) != len(names):
+        raise ValueError(
+            f"estimate_scale_factors = {text!r}: expected none or a '+'-list of distinct "
+            f"{', '.join(SCALE_FACTORS)}"
+        )
+    return [SCALE_FACTORS[p] for p in names]
+
+
 @dataclass(frozen=True)
 class AidConfig:
     """Measurement noise and geometry of the aids that the IMU error model does not give."""
@@ -104,6 +123,10 @@ class AidConfig:
     #: the paper's 2nd-order 5 Hz Butterworth delays by sqrt(2)/(2 pi 5 Hz) = 45 ms); the
     #: odometer and GNSS measurements are applied this much later to meet the INS.
     imu_delay_s: float = 0.0
+    #: scale-factor errors the filter estimates instead of only considering them
+    #: (:func:`parse_scale_factors`: ``none`` or e.g. ``gz+ax+ay``, the ones a car's turns
+    #: and stops observe; ins.consider)
+    estimate_scale_factors: str = "none"
 
 
 @dataclass(frozen=True)
@@ -329,6 +352,9 @@ class NavResult:
     standstill: Array
     aids: frozenset[str] = field(default_factory=frozenset)
     P: Array | None = None  #: (m, 15, 15) covariance per row, when recorded
+    #: consider parameters at the end (ins.consider.N_CONSIDER): estimates, 1-sigma
+    c_hat: Array | None = None
+    c_sigma: Array | None = None
 
     def predicted_twodrms_m(self, t_from: float | None = None, t_to: float | None = None) -> float:
         """``2 sqrt(mean(P_NN + P_EE))`` over rows in [t_from, t_to] (default: the last row)."""
@@ -438,6 +464,7 @@ def run_nav(
         vertical=vertical,
         h_ref=h_ref,
         hold_sigma=config.hold_sigma,
+        estimate=parse_scale_factors(config.estimate_scale_factors),
     )
     out = flt.run(t, gyro, accel, sched, record_cov=record_cov)
     ts, xs, bs, ss, Ps = out.t, out.x, out.bias, out.sigma, out.P
@@ -448,7 +475,9 @@ def run_nav(
         ss = np.vstack([np.sqrt(np.diag(P0)), ss])
         Ps = None if Ps is None else np.concatenate([P0[None], Ps])
     log = InnovationLog(out.upd_t, out.upd_type, out.upd_y, out.upd_sigma, out.upd_nis)
-    return NavResult(NavSolution.from_states(ts, xs), bs, ss, log, still, names, Ps)
+    return NavResult(
+        NavSolution.from_states(ts, xs), bs, ss, log, still, names, Ps, out.c_hat, out.c_sigma
+    )
 
 
 def nis_band_fraction(nis: ArrayLike, dof: int, runs: int = 1, p: float = 0.95) -> float:

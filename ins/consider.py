@@ -65,14 +65,15 @@ def consider_variances(model_noise: FilterNoise, odo_scale: float) -> Array:
 
 
 @numba.njit(cache=True)
-def consider_propagate(P, Phi, pxc, pcc, C, w, fd, dt, pattern, A):
+def consider_propagate(P, Phi, pxc, Pcc, C, w, fd, dt, pattern, A):
     """Carry the consider block through one step; ``P`` already holds ``Phi P Phi^T + Qd``.
 
     ``d psi/dt = -C dw`` with ``dw_i = s_i w_i + m_ij w_j`` (gyro scale factor and
     misalignment on the compensated rate ``w`` (3,)), ``d dv/dt = C df`` likewise on the
     dynamic specific force ``fd`` (3,): ``G = d x / d c`` over the step (15, nc) is
     non-zero in the psi and dv rows. ``pxc <- Phi pxc + G Pcc`` and
-    ``P += (Phi pxc) G^T + G (Phi pxc)^T + G Pcc G^T``. ``A`` (15, nc) is scratch.
+    ``P += (Phi pxc) G^T + G (Phi pxc)^T + G Pcc G^T``; ``Pcc`` (nc, nc), constant
+    parameters, is unchanged. ``A`` (15, nc) is scratch.
     """
     n = N_STATES
     nc = pxc.shape[1]
@@ -87,6 +88,14 @@ def consider_propagate(P, Phi, pxc, pcc, C, w, fd, dt, pattern, A):
             i, j = _MIS_PAIRS[q, 0], _MIS_PAIRS[q, 1]
             G[r, 4 + q] = -C[r, i] * w[j] * dt
             G[3 + r, 13 + q] = C[r, i] * fd[j] * dt
+    GP = np.zeros((6, nc))  # G Pcc
+    for r in range(6):
+        lo, hi = (1, 10) if r < 3 else (10, 19)
+        for c in range(nc):
+            s = 0.0
+            for e in range(lo, hi):
+                s += G[r, e] * Pcc[e, c]
+            GP[r, c] = s
     for r in range(6):
         lo, hi = (1, 10) if r < 3 else (10, 19)
         row = (PSI + r) if r < 3 else (DV + r - 3)
@@ -97,20 +106,18 @@ def consider_propagate(P, Phi, pxc, pcc, C, w, fd, dt, pattern, A):
             P[i, row] += s
             P[row, i] += s
         for q in range(6):
-            if (q < 3) != (r < 3):
-                continue  # gyro and accelerometer parameters are independent
+            lq, hq = (1, 10) if q < 3 else (10, 19)
             s = 0.0
-            for c in range(lo, hi):
-                s += G[r, c] * pcc[c] * G[q, c]
+            for c in range(lq, hq):
+                s += GP[r, c] * G[q, c]
             P[row, (PSI + q) if q < 3 else (DV + q - 3)] += s
     for i in range(n):
         for c in range(nc):
             pxc[i, c] = A[i, c]
     for r in range(6):
-        lo, hi = (1, 10) if r < 3 else (10, 19)
         row = (PSI + r) if r < 3 else (DV + r - 3)
-        for c in range(lo, hi):
-            pxc[row, c] += G[r, c] * pcc[c]
+        for c in range(nc):
+            pxc[row, c] += GP[r, c]
 
 
 @numba.njit(cache=True)
@@ -139,15 +146,21 @@ def lever_consider_columns(H, w, hc):
 
 
 @numba.njit(cache=True)
-def schmidt_update(dx, P, pxc, pcc, y, H, hc, R, S_out, keep):
-    """Schmidt-Kalman update with consider block and gain mask; returns the NIS (-1: not PD).
+def schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S_out, keep, est):
+    """Schmidt-Kalman update with consider block and gain masks; returns the NIS (-1: not PD).
 
     The innovation ``y = H dx + hc c + v`` (m,) depends on the error state (H (m, 15)),
-    on the consider parameters ``c`` (``hc`` (m, nc); covariance ``pxc`` (15, nc) with
-    the state, variances ``pcc`` (nc,)) and white noise (R). Gain ``K = Cxy S^-1`` with
-    ``Cxy = P H^T + pxc hc^T``, rows of states with ``keep[i] == 0`` zeroed; the
-    covariance ``P+ = P - K Cxy^T - Cxy K^T + K S K^T`` is exact for any gain (the Joseph
-    form), ``pxc+ = pxc - K (H pxc + hc Pcc)``. The parameters themselves are not updated.
+    on the parameters ``c`` (``hc`` (m, nc); covariance ``pxc`` (15, nc) with the state,
+    ``Pcc`` (nc, nc)) and white noise (R). Gains ``K = Cxy S^-1`` and ``Kc = Ccy S^-1``
+    with ``Cxy = P H^T + pxc hc^T``, ``Ccy = pxc^T H^T + Pcc hc^T``; rows of states with
+    ``keep[i] == 0`` and of parameters with ``est[c] == 0`` (considered, not estimated)
+    zeroed. The covariances are exact for any such gain (the Joseph form):
+    ``P+ = P - K Cxy^T - Cxy K^T + K S K^T``,
+    ``pxc+ = pxc - K Ccy^T - Cxy Kc^T + K S Kc^T``,
+    ``Pcc+ = Pcc - Kc Ccy^T - Ccy Kc^T + Kc S Kc^T``. ``dx += K y``, ``dc += Kc y``. With
+    every ``est`` zero the parameters are not updated (the Schmidt filter), so they stay
+    independent: then only the diagonal of ``Pcc`` is read. With every ``keep`` and ``est``
+    one this is the Kalman update of the augmented state.
     """
     n = P.shape[0]
     m = y.shape[0]
@@ -162,11 +175,21 @@ def schmidt_update(dx, P, pxc, pcc, y, H, hc, R, S_out, keep):
             for c in range(nc):
                 s += pxc[i, c] * hc[j, c]
             Cxy[i, j] = s
+    n_est = 0
+    for c in range(nc):
+        if est[c] != 0.0:
+            n_est += 1
     # c-side cross term: Ccy = cov(c, y) = (H pxc + hc Pcc)^T, (nc, m).
     Ccy = np.zeros((nc, m))
     for c in range(nc):
         for j in range(m):
-            s = hc[j, c] * pcc[c]
+            if n_est:  # estimates correlate the parameters: Pcc is full
+                s = 0.0
+                for e in range(nc):
+                    if hc[j, e] != 0.0:
+                        s += Pcc[c, e] * hc[j, e]
+            else:  # independent: Pcc stays diagonal
+                s = Pcc[c, c] * hc[j, c]
             for k in range(n):
                 if H[j, k] != 0.0:
                     s += H[j, k] * pxc[k, c]
@@ -240,12 +263,49 @@ def schmidt_update(dx, P, pxc, pcc, y, H, hc, R, S_out, keep):
                 s += -K[i, k] * Cxy[j, k] - Cxy[i, k] * K[j, k] + KS[i, k] * K[j, k]
             P[i, j] = s
             P[j, i] = s
+    Kc = np.zeros((nc if n_est else 0, m))
+    if n_est:
+        for c in range(nc):
+            if est[c] == 0.0:
+                continue
+            for j in range(m):
+                s = 0.0
+                for k in range(m):
+                    s += Ccy[c, k] * Si[k, j]
+                Kc[c, j] = s
+            s = 0.0
+            for j in range(m):
+                s += Kc[c, j] * y[j]
+            dc[c] += s
     for i in range(n):
         for c in range(nc):
             s = 0.0
             for k in range(m):
                 s += K[i, k] * Ccy[c, k]
             pxc[i, c] -= s
+    if n_est:
+        for i in range(n):
+            for c in range(nc):
+                if est[c] == 0.0:
+                    continue
+                s = 0.0
+                for k in range(m):
+                    s += (Cxy[i, k] - KS[i, k]) * Kc[c, k]
+                pxc[i, c] -= s
+        KcS = np.zeros((nc, m))
+        for c in range(nc):
+            for j in range(m):
+                s = 0.0
+                for k in range(m):
+                    s += Kc[c, k] * S_out[k, j]
+                KcS[c, j] = s
+        for c in range(nc):
+            for e in range(c, nc):
+                s = Pcc[c, e]
+                for k in range(m):
+                    s += -Kc[c, k] * Ccy[e, k] - Ccy[c, k] * Kc[e, k] + KcS[c, k] * Kc[e, k]
+                Pcc[c, e] = s
+                Pcc[e, c] = s
     return nis
 
 

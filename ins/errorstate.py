@@ -419,25 +419,69 @@ def error_between(x_hat: ArrayLike, bias_hat: ArrayLike, x: ArrayLike, bias: Arr
     return dx
 
 
+#: Consider parameters the filter may estimate (``ErrorStateFilter(estimate=...)``): the
+#: gyro and accelerometer scale factors and misalignments (1-18), which
+#: :func:`compensate_rate` and :func:`compensate_force` apply.
+ESTIMABLE = frozenset(range(1, 19))
+
+
 # --- the filter loop -----------------------------------------------------------------------
 
 
 @numba.njit(cache=True)
-def _update_c(P, pxc, pcc, x, bias, dx, y, H, hc, R, S, gate, vertical, P_save, pxc_save, keep):
-    """One gated Schmidt update (:func:`schmidt_update`) and closed-loop correction; NIS."""
+def _update_c(
+    P, pxc, Pcc, x, bias, c_hat, dx, dc, y, H, hc, R, S, gate, vertical, save, keep, est
+):
+    """One gated Schmidt update (:func:`schmidt_update`) and closed-loop correction; NIS.
+
+    ``save`` holds scratch copies (P, pxc, Pcc) to restore when the gate rejects. The
+    estimated parameters' corrections go into ``c_hat``.
+    """
     m = y.shape[0]
+    P_save, pxc_save, Pcc_save = save
     P_save[:, :] = P
     pxc_save[:, :] = pxc
+    if Pcc_save.shape[0]:
+        Pcc_save[:, :] = Pcc
     dx[:] = 0.0
-    nis = schmidt_update(dx, P, pxc, pcc, y, H, hc, R, S, keep)
+    dc[:] = 0.0
+    nis = schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S, keep, est)
     if nis < 0.0 or nis > gate[m]:
         P[:, :] = P_save
         pxc[:, :] = pxc_save
+        if Pcc_save.shape[0]:
+            Pcc[:, :] = Pcc_save
         dx[:] = 0.0
         return -1.0 if nis < 0.0 else -nis
     reset_frame(P, pxc, dx)
     correct(x, bias, dx, vertical)
+    for c in range(dc.shape[0]):
+        c_hat[c] += dc[c]
     return nis
+
+
+@numba.njit(cache=True, inline="always")
+def compensate_rate(gyro_k, bias, c_hat, w):
+    """Set ``w = (I - E^)(omega_m - b^_g)``, the rate less the estimated gyro errors.
+
+    ``E^`` holds the estimated scale factors and misalignments, ``c_hat`` (N_CONSIDER,)
+    1-9 (:data:`N_CONSIDER`); zero where they are only considered.
+    """
+    u0, u1, u2 = gyro_k[0] - bias[3], gyro_k[1] - bias[4], gyro_k[2] - bias[5]
+    w[0] = u0 - c_hat[1] * u0 - c_hat[4] * u1 - c_hat[5] * u2
+    w[1] = u1 - c_hat[6] * u0 - c_hat[2] * u1 - c_hat[7] * u2
+    w[2] = u2 - c_hat[8] * u0 - c_hat[9] * u1 - c_hat[3] * u2
+
+
+@numba.njit(cache=True, inline="always")
+def compensate_force(fd, c_hat, f):
+    """Set ``f -= E^_a fd``, the estimated accelerometer errors on the dynamic force ``fd``.
+
+    ``E^_a`` holds the estimated scale factors and misalignments, ``c_hat`` 10-18.
+    """
+    f[0] -= c_hat[10] * fd[0] + c_hat[13] * fd[1] + c_hat[14] * fd[2]
+    f[1] -= c_hat[15] * fd[0] + c_hat[11] * fd[1] + c_hat[16] * fd[2]
+    f[2] -= c_hat[17] * fd[0] + c_hat[18] * fd[1] + c_hat[12] * fd[2]
 
 
 @numba.njit(cache=True)
@@ -459,7 +503,7 @@ def _log(k, code, y, S, nis, n_log, log_k, log_type, log_y, log_s, log_nis):
 
 @numba.njit(cache=True)
 def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
-    x, mem, bias, P, pxc, pcc, t_prev, t, gyro, accel, kind, vertical, h_ref, k1, k2,
+    x, mem, bias, P, pxc, Pcc, est, c_hat, t_prev, t, gyro, accel, kind, vertical, h_ref, k1, k2,
     q_a, q_g, q_ba, tau_g, var_bg, hold_var,
     vel_flag, vel_z, vel_sigma, zaru_flag, zaru_sigma, rest_change, rest_var,
     nhc_flag, nhc_z, nhc_sigma, nhc_sigma_speed, nhc_lever, nhc_slip, gyro_sigma,
@@ -492,17 +536,27 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     y1, H1, R1, S1 = np.empty(1), np.empty((1, N_STATES)), np.empty((1, 1)), np.empty((1, 1))
     fd = np.empty(3)
     consider = False
-    for c in range(pcc.shape[0]):
-        if pcc[c] > 0.0:
+    for c in range(Pcc.shape[0]):
+        if Pcc[c, c] > 0.0:
             consider = True
     keep_all = np.ones(N_STATES)  # gain mask of schmidt_update: every state estimated
     # At a standstill nothing observes the heading: a ZUPT or ZARU gain on the yaw only
     # feeds on correlations that unmodelled errors built up; zeroed (a Schmidt update).
     keep_still = np.ones(N_STATES)
     keep_still[PSI + 2] = 0.0
+    est_acc = False
+    for c in range(10, 19):
+        if est[c] != 0.0:
+            est_acc = True
     nc = pxc.shape[1]
     A_c = np.empty((N_STATES, nc))
-    pxc_save = np.empty_like(pxc)
+    # Pcc changes only when a parameter is estimated: save it (for the gate) only then.
+    n_est = 0
+    for c in range(nc):
+        if est[c] != 0.0:
+            n_est += 1
+    save = (P_save, np.empty_like(pxc), np.empty((nc if n_est else 0, nc)))
+    dc = np.zeros(nc)
     hc3, hc2 = np.zeros((3, nc)), np.zeros((2, nc))
     hc_odo = np.zeros((1, nc))
     rows_nhc = np.array([1, 2])
@@ -534,10 +588,20 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             lever_mem[4 + i] = lever_mem[i]
             lever_mem[i] = gyro[k, i]
         lever_mem[3] = min(lever_mem[3] + 1.0, 2.0)
+        compensate_rate(gyro[k], bias, c_hat, w)
         for i in range(3):
-            w[i] = gyro[k, i] - bias[3 + i]
             f[i] = accel[k, i] - bias[i]
         dcm_jit(x, C)
+        # Scale factors and misalignments act on the specific force less the gravity it
+        # reads at rest (that part is a constant bias, absorbed by the levelling and the
+        # bias state): fd, the dynamic specific force. Estimated ones are compensated.
+        g = gravity_jit(x[0], x[2])
+        for i in range(3):
+            fd[i] = f[i] + C[2, i] * g
+        if est_acc:
+            compensate_force(fd, c_hat, f)
+            for i in range(3):
+                fd[i] = f[i] + C[2, i] * g
         fill_F(F, x, C, f, tau_g, vertical, k1, k2)
         if step(x, mem, w, f, dt, kind, vertical, h_ref, k1, k2):
             # F_vpsi = [f_n x] with the specific force the step actually applied (module
@@ -552,14 +616,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 P[5, 5] = hold_var[1]
                 for c in range(nc):
                     pxc[2, c] = pxc[5, c] = 0.0
-            # Scale factors and misalignments: Schmidt consider parameters. The
-            # accelerometer's act on the specific force less the gravity it reads at rest
-            # (that part is a constant bias, absorbed by the levelling and the bias state).
-            g = gravity_jit(x[0], x[2])
-            for i in range(3):
-                fd[i] = f[i] + C[2, i] * g
             if consider:
-                consider_propagate(P, F, pxc, pcc, C, w, fd, dt, _PATTERN, A_c)
+                consider_propagate(P, F, pxc, Pcc, C, w, fd, dt, _PATTERN, A_c)
         t_prev = t[k]
         if rest_change[k]:
             for i in range(6):
@@ -567,8 +625,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         if vel_flag[k]:
             velocity_model(x, vel_z[k], vel_sigma[k], y3, H3, R3)
             nis = _update_c(
-                P, pxc, pcc, x, bias, dx, y3, H3, hc3, R3, S3, gate, vertical, P_save, pxc_save,
-                keep_still,
+                P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
+                keep_still, est,
             )
             n_log = _log(k, VELOCITY, y3, S3, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
         if zaru_flag[k] or nhc_flag[k] or odo_flag[k] or gnss_flag[k] or mark_flag[k]:
@@ -576,8 +634,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         if zaru_flag[k]:
             zaru_model(x, C, bias, gyro[k], zaru_sigma, y3, H3, R3)
             nis = _update_c(
-                P, pxc, pcc, x, bias, dx, y3, H3, hc3, R3, S3, gate, vertical, P_save, pxc_save,
-                keep_still,
+                P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
+                keep_still, est,
             )
             n_log = _log(k, ZARU, y3, S3, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
             dcm_jit(x, C)
@@ -592,8 +650,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             add_lever_gyro_noise(R2, rows_nhc, nhc_lever, lever_sigma)
             lever_consider_columns(H2, wjac, hc2)
             nis = _update_c(
-                P, pxc, pcc, x, bias, dx, y2, H2, hc2, R2, S2, gate, vertical, P_save, pxc_save,
-                keep_all,
+                P, pxc, Pcc, x, bias, c_hat, dx, dc, y2, H2, hc2, R2, S2, gate, vertical, save,
+                keep_all, est,
             )
             n_log = _log(k, NHC, y2, S2, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
             dcm_jit(x, C)
@@ -613,24 +671,24 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             hc_odo[0, 0] = -z1[0]
             lever_consider_columns(H1, wjac, hc_odo)
             nis = _update_c(
-                P, pxc, pcc, x, bias, dx, y1, H1, hc_odo, R1, S1, gate, vertical, P_save, pxc_save,
-                keep_all,
+                P, pxc, Pcc, x, bias, c_hat, dx, dc, y1, H1, hc_odo, R1, S1, gate, vertical, save,
+                keep_all, est,
             )
             n_log = _log(k, ODOMETER, y1, S1, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
             dcm_jit(x, C)
         if gnss_flag[k]:
             position_model(x, C, gnss_lever, gnss_lla[k], gnss_sigma[k], y3, H3, R3)
             nis = _update_c(
-                P, pxc, pcc, x, bias, dx, y3, H3, hc3, R3, S3, gate, vertical, P_save, pxc_save,
-                keep_all,
+                P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
+                keep_all, est,
             )
             n_log = _log(k, GNSS, y3, S3, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
             dcm_jit(x, C)
         if mark_flag[k]:
             position_model(x, C, mark_lever, mark_lla, mark_sigma, y3, H3, R3)
             nis = _update_c(
-                P, pxc, pcc, x, bias, dx, y3, H3, hc3, R3, S3, gate, vertical, P_save, pxc_save,
-                keep_all,
+                P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
+                keep_all, est,
             )
             n_log = _log(k, MARK, y3, S3, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
         if odo_mean[0] > 0.0 or odo_slip[0] != 0.0:
@@ -780,6 +838,10 @@ class FilterChunk:
     upd_sigma: Array  #: (u, 3) sqrt(diag S)
     upd_nis: Array  #: (u,) NIS; negative when the gate rejected the update
     P: Array | None = None  #: (n, 15, 15) covariance per row when recorded
+    #: consider parameters after the block (:data:`N_CONSIDER`): estimates (zero where
+    #: only considered) and 1-sigma
+    c_hat: Array = field(default_factory=lambda: np.zeros(N_CONSIDER))
+    c_sigma: Array = field(default_factory=lambda: np.zeros(N_CONSIDER))
 
 
 class ErrorStateFilter:
@@ -806,6 +868,7 @@ class ErrorStateFilter:
         h_ref: float | None = None,
         vertical_tau_s: float = 10.0,
         hold_sigma: tuple[float, float] = (0.05, 0.05),
+        estimate: ArrayLike = (),
     ):
         if kind not in KINDS:
             raise ValueError(f"kind = {kind!r}: expected one of {', '.join(KINDS)}")
@@ -826,6 +889,17 @@ class ErrorStateFilter:
         self.mem = new_memory()
         #: covariance of the error state with the consider parameters (N_CONSIDER).
         self.pxc = np.zeros((N_STATES, N_CONSIDER))
+        #: covariance of the consider parameters (set on the first :meth:`run`), the mask
+        #: of those that are estimated (:data:`ESTIMABLE`) and their estimates
+        self.Pcc: Array | None = None
+        self.est = np.zeros(N_CONSIDER)
+        for c in np.asarray(estimate, dtype=np.int64).reshape(-1):
+            if c not in ESTIMABLE:
+                raise ValueError(
+                    f"estimate = {c}: expected consider indices from {sorted(ESTIMABLE)}"
+                )
+            self.est[c] = 1.0
+        self.c_hat = np.zeros(N_CONSIDER)
         self.t = float(t0)
         self.n_seen = 0
         #: for the lever-arm terms (filter_loop): the previous raw gyro sample (3), how many
@@ -863,9 +937,12 @@ class ErrorStateFilter:
         lk, lt = np.empty(m, np.int64), np.empty(m, np.int64)
         ly, ls, ln = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
         nz = self.noise
-        pcc = consider_variances(nz, float(schedule.odo_scale[0]))
+        if self.Pcc is None:
+            self.Pcc = np.diag(consider_variances(nz, 0.0))
+        self.Pcc[0, 0] = float(schedule.odo_scale[0]) ** 2  # this block's odometer
         u = filter_loop(  # type: ignore[call-arg]  # numba dispatcher: no signature for mypy
-            self.x, self.mem, self.bias, self.P, self.pxc, pcc, self.t, t, gyro, accel,
+            self.x, self.mem, self.bias, self.P, self.pxc, self.Pcc, self.est, self.c_hat,
+            self.t, t, gyro, accel,
             self.kind, self.vertical,
             self.h_ref, self.k1, self.k2, nz.q_a, nz.q_g, nz.q_ba, nz.tau_g, nz.var_bg,
             self.hold_var, *schedule.arrays(), self.lever_mem,
@@ -875,7 +952,10 @@ class ErrorStateFilter:
             self.t = float(t[-1])
         self.n_seen += n
         P = out_P if record_cov else None
-        return FilterChunk(t, out_x, out_b, out_s, t[lk[:u]], lt[:u], ly[:u], ls[:u], ln[:u], P)
+        return FilterChunk(
+            t, out_x, out_b, out_s, t[lk[:u]], lt[:u], ly[:u], ls[:u], ln[:u], P,
+            self.c_hat.copy(), np.sqrt(np.maximum(np.diag(self.Pcc), 0.0)),
+        )  # fmt: skip
 
 
 def bench_speed(n: int = 200_000, repeats: int = 3) -> dict[str, float]:

@@ -304,6 +304,28 @@ def test_parse_aids():
         aids.parse_aids("")
 
 
+def test_parse_scale_factors():
+    assert aids.parse_scale_factors("none") == []
+    assert aids.parse_scale_factors("gz+AX+ay") == [3, 10, 11]  # consider indices
+    for bad in ("gz+gz", "gq", "", "none+gz"):
+        with pytest.raises(ValueError, match="estimate_scale_factors = .*expected none"):
+            aids.parse_scale_factors(bad)
+    with pytest.raises(ValueError, match="estimate = 0: expected consider indices"):
+        es.ErrorStateFilter(np.zeros(10), np.eye(15), None, t0=0.0, estimate=[0])
+
+
+def test_a_scenario_names_a_bad_estimated_scale_factor():
+    from bench.config import ConfigError
+    from bench.scenario import load_scenario
+
+    s = load_scenario("triangle-3-stops", ["nav.estimate_scale_factors=gz+ax+ay"])
+    assert s.nav.estimate_scale_factors == "gz+ax+ay"
+    with pytest.raises(ConfigError, match="nav.estimate_scale_factors = 'gq': expected none"):
+        load_scenario("triangle-3-stops", ["nav.estimate_scale_factors=gq"])
+    with pytest.raises(ConfigError, match="nav.aids = 'zupt\\+lidar': expected none"):
+        load_scenario("triangle-3-stops", ["nav.aids=zupt+lidar"])
+
+
 def test_schedule_wiring(drive):
     t, gyro, accel, truth, still = drive
     n = t.size
@@ -503,8 +525,12 @@ def _corner_profile(t):
     return u, du, -kappa * u
 
 
-def _corner_runs(body_aids=True):
-    """12 seeded runs of the corner-stop drive; ``body_aids=False``: ZUPT and ZARU only."""
+def _corner_runs(body_aids=True, estimate=()):
+    """12 seeded runs of the corner-stop drive; ``body_aids=False``: ZUPT and ZARU only.
+
+    ``estimate``: consider indices the filter estimates (ErrorStateFilter); each run is
+    ``(out, err)``, with ``estimate`` also the true gyro scale errors (3,).
+    """
     n = int(_corner_segments()[1] / DT)
     t = np.arange(1, n + 1) * DT
     gyro_true, accel_true = _true_samples(n, _corner_profile)
@@ -533,13 +559,13 @@ def _corner_runs(body_aids=True):
         if not body_aids:
             sch.nhc_flag[:] = False
             sch.odo_flag[:] = False
-        out = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free").run(
+        out = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free", estimate=estimate).run(
             t, gyro, accel, sch, record_cov=True
         )
         # The gyro bias is a slow Gauss-Markov drift in the model; here a constant: its
         # truth stays b_g (the NEES below covers position, velocity and attitude only).
         err = _errors(out.x, out.bias, truth.states[1:], np.tile(np.r_[b_a, b_g], (n, 1)))
-        runs.append((out, err))
+        runs.append((out, err, scale - 1.0) if estimate else (out, err))
     return runs
 
 
@@ -592,4 +618,22 @@ def test_stops_in_the_corners_with_zupt_alone_keep_the_nees_in_the_chi_square_ba
     # 1.60 m), but a 3 % scale factor here does not reproduce it (the reset still costs:
     # 5.34 against 3.97 m).
     frac, mean = _nees_band_fraction(corner_zupt_only, block)
+    assert frac >= 0.9, (frac, mean)
+
+
+@pytest.mark.parametrize("body_aids", [True, False], ids=["all", "zupt"])
+def test_an_estimated_gyro_z_scale_factor_is_learnt_in_the_corners(body_aids):
+    # The corner-stop drive (gyro scale errors 1 % per axis) with the filter estimating the
+    # z one (consider index 3) instead of only considering it. The estimate's error over
+    # its sigma is a standard normal over the 12 seeds. With the NHC and the odometer the
+    # turns teach it (sigma 1 % -> below 0.5 %); the stops alone hardly do (measured: 0.89-
+    # 0.93 %), and then the estimate must not claim more.
+    runs = _corner_runs(body_aids, estimate=(3,))
+    z = np.array([(out.c_hat[3] - s[2]) / out.c_sigma[3] for out, _, s in runs])
+    sig = np.array([out.c_sigma[3] for out, _, _ in runs])
+    assert np.all(sig < (0.5 if body_aids else 1.0) * CORNER_SF), sig
+    assert chi2.ppf(0.005, z.size) < np.sum(z**2) < chi2.ppf(0.995, z.size), (z, sig)
+    # Only the estimated parameter moves.
+    assert all(np.count_nonzero(out.c_hat) == 1 for out, _, _ in runs)
+    frac, mean = _nees_band_fraction([r[:2] for r in runs], slice(6, 9))
     assert frac >= 0.9, (frac, mean)

@@ -232,7 +232,10 @@ def test_schmidt_update_without_consider_block_is_the_joseph_update(m):
     nis1 = kalman.joseph_update_inplace(dx1, P1, y, H, R, S1)
     nc = es.N_CONSIDER
     dx2, P2, S2, pxc = np.zeros(15), P.copy(), np.empty((m, m)), np.zeros((15, nc))
-    nis2 = es.schmidt_update(dx2, P2, pxc, np.ones(nc), y, H, np.zeros((m, nc)), R, S2, np.ones(15))
+    dc, est = np.zeros(nc), np.zeros(nc)
+    nis2 = es.schmidt_update(
+        dx2, dc, P2, pxc, np.eye(nc), y, H, np.zeros((m, nc)), R, S2, np.ones(15), est
+    )
     assert nis2 == pytest.approx(nis1, rel=1e-10)
     assert np.allclose(dx2, dx1, rtol=1e-9, atol=1e-14)
     assert np.allclose(P2, P1, rtol=1e-9, atol=1e-14)
@@ -240,33 +243,42 @@ def test_schmidt_update_without_consider_block_is_the_joseph_update(m):
 
 
 @pytest.mark.parametrize("m", [1, 2, 3])
-def test_schmidt_update_is_the_augmented_update_with_the_parameters_not_corrected(m):
-    rng = np.random.default_rng(10 + m)
+@pytest.mark.parametrize("estimated", [(), (3,), (3, 10, 11)])
+def test_schmidt_update_is_the_augmented_update_with_the_gains_masked(m, estimated):
+    # Consider parameters (none estimated) keep their estimates and covariance; estimated
+    # ones take the augmented gain. Pcc is then a full matrix (estimates correlate them).
+    rng = np.random.default_rng(10 + m + 7 * len(estimated))
     nc = es.N_CONSIDER
     Pa = _spd(rng, 15 + nc) * 1e-3
-    P, pxc, pcc = Pa[:15, :15].copy(), Pa[:15, 15:].copy(), np.diag(Pa)[15:].copy()
-    Pa[15:, 15:] = np.diag(pcc)  # the parameters are independent of each other
-    Pa = Pa + np.eye(15 + nc) * 0.0
+    if not estimated:  # nothing updates the parameters: they stay independent
+        Pa[15:, 15:] = np.diag(np.diag(Pa)[15:])
+    P, pxc, Pcc = Pa[:15, :15].copy(), Pa[:15, 15:].copy(), Pa[15:, 15:].copy()
     H, hc = rng.normal(size=(m, 15)), rng.normal(size=(m, nc))
     y, R = rng.normal(size=m), _spd(rng, m) * 1e-2
     keep = np.ones(15)
     keep[8] = 0.0
-    # Oracle: the full augmented gain, its parameter rows and the masked state zeroed, in
-    # the Joseph form (valid for any gain).
+    est = np.zeros(nc)
+    est[list(estimated)] = 1.0
+    # Oracle: the full augmented gain, the rows of the masked state and of the parameters
+    # not estimated zeroed, in the Joseph form (valid for any gain).
     Ha = np.hstack([H, hc])
     S = Ha @ Pa @ Ha.T + R
     K = Pa @ Ha.T @ np.linalg.inv(S)
-    K[15:] = 0.0
+    K[15:][est == 0.0] = 0.0
     K[8] = 0.0
     A = np.eye(15 + nc) - K @ Ha
     Pa_new = A @ Pa @ A.T + K @ R @ K.T
-    dx, S_out = np.zeros(15), np.empty((m, m))
-    nis = es.schmidt_update(dx, P, pxc, pcc, y, H, hc, R, S_out, keep)
+    dx, dc, S_out = np.zeros(15), np.zeros(nc), np.empty((m, m))
+    nis = es.schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S_out, keep, est)
     assert nis == pytest.approx(float(y @ np.linalg.solve(S, y)), rel=1e-9)
     assert np.allclose(S_out, S, rtol=1e-10)
     assert np.allclose(dx, (K @ y)[:15], rtol=1e-9, atol=1e-15)
+    assert np.allclose(dc, (K @ y)[15:], rtol=1e-9, atol=1e-15)
     assert np.allclose(P, Pa_new[:15, :15], rtol=1e-8, atol=1e-15)
     assert np.allclose(pxc, Pa_new[:15, 15:], rtol=1e-8, atol=1e-15)
+    assert np.allclose(Pcc, Pa_new[15:, 15:], rtol=1e-8, atol=1e-15)
+    if not estimated:
+        assert np.array_equal(Pcc, Pa[15:, 15:]) and not dc.any()
 
 
 @pytest.mark.parametrize("rows", [[0], [1, 2], [0, 1, 2]])
@@ -311,9 +323,8 @@ def test_consider_propagation_is_the_augmented_propagation():
     F = es.continuous_F(x, f_m - bias[:3], tau)
     phi = np.eye(15) + F * dt
     phi[12:, 12:] = np.diag(np.exp(-dt / tau))
-    Pa = _spd(rng, 15 + nc) * 1e-4
-    pcc = rng.uniform(1e-6, 1e-4, nc)
-    Pa[15:, 15:] = np.diag(pcc)
+    Pa = _spd(rng, 15 + nc) * 1e-4  # Pcc full: estimated parameters correlate
+    Pcc = Pa[15:, 15:].copy()
     w, fd = rng.normal(0, 0.3, 3), rng.normal(0, 1.0, 3)
     # Independent G: psi' = -C dw, dv' = C df, dw_i = s_i w_i + m_ij w_j (same for df).
     pairs = [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)]
@@ -328,7 +339,7 @@ def test_consider_propagation_is_the_augmented_propagation():
     expected = Phi_a @ Pa @ Phi_a.T
     P = phi @ Pa[:15, :15] @ phi.T  # what propagate_covariance leaves (no Qd here)
     pxc = Pa[:15, 15:].copy()
-    es.consider_propagate(P, phi.copy(), pxc, pcc, C, w, fd, dt, es._PATTERN, np.empty((15, nc)))
+    es.consider_propagate(P, phi.copy(), pxc, Pcc, C, w, fd, dt, es._PATTERN, np.empty((15, nc)))
     assert np.allclose(P, expected[:15, :15], rtol=1e-10, atol=1e-16)
     assert np.allclose(pxc, expected[:15, 15:], rtol=1e-10, atol=1e-16)
 
