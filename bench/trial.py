@@ -182,6 +182,8 @@ def score_run(bench: BenchRun, run: Any, aids: str) -> dict[str, Any]:
     metrics = scoring.score(truth_track(t20), run.solution, t_start=run.t_start)
     metrics.update(run.summary())
     metrics.update({k: v for k, v in run.extras.items() if k.endswith("_m") or k.endswith("_deg")})
+    if "estimated_scale_factors" in run.extras:
+        metrics["estimated_scale_factors"] = run.extras["estimated_scale_factors"]
     metrics["scenario"] = bench.scenario.name
     metrics["seed"] = bench.seed
     metrics["sensor_profile"] = bench.profile.name

@@ -544,7 +544,9 @@ def run(
 
     ``extras``: ``"writer"`` (callable ``out_dir -> {name: path}`` writing nav_sigma.csv and
     innovations.csv), ``"predicted_twodrms_m"`` (at the end of the run), ``"result"`` (the
-    :class:`NavResult`) and ``"nis"`` (per measurement type: count, mean NIS, dim).
+    :class:`NavResult`), ``"nis"`` (per measurement type: count, mean NIS, dim) and, when
+    the filter estimates scale factors, ``"estimated_scale_factors"`` (name -> estimate and
+    1-sigma at the end of the run, ppm).
     """  # fmt: skip
     if alignment is not None and not alignment.usable:
         # A linearised filter does not survive an attitude this far off (measured: the paper
@@ -571,7 +573,7 @@ def run(
         t, gyro, accel, kind=kind, t0=t0 if kind == "interval_mean" else None, x0=x0,
         sigmas=sig, model=error_model, aids=options.aids, vertical=options.vertical,
         h_ref=init.alt, odometer=aux.get("odometer"), gnss=aux.get("gnss"),
-        mark=aux.get("mark"), config=aux.get("aid_config", AidConfig()),
+        mark=aux.get("mark"), config=config_of(aux),
         P0=sig.covariance(yaw, levelled=alignment is not None),
         record_cov=bool(aux.get("record_cov", False)),
     )  # fmt: skip
@@ -599,7 +601,20 @@ def run(
             }
     extras = {"writer": writer, "predicted_twodrms_m": res.predicted_twodrms_m(), "result": res,
               "nis": nis, "aids": sorted(names)}  # fmt: skip
+    estimated = parse_scale_factors(config_of(aux).estimate_scale_factors)
+    if estimated and res.c_hat is not None and res.c_sigma is not None:
+        by_index = {v: k for k, v in SCALE_FACTORS.items()}
+        extras["estimated_scale_factors"] = {
+            by_index[c]: {"estimate_ppm": float(res.c_hat[c] * 1e6),
+                          "sigma_ppm": float(res.c_sigma[c] * 1e6)}
+            for c in estimated
+        }  # fmt: skip
     return res.solution, extras
+
+
+def config_of(aux: dict) -> AidConfig:
+    """Return the aid configuration of a pipeline's ``aux`` (the defaults when it has none)."""
+    return aux.get("aid_config", AidConfig())
 
 
 def write_odometer_csv(path, data: OdometerData) -> None:

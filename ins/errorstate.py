@@ -548,6 +548,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     for c in range(10, 19):
         if est[c] != 0.0:
             est_acc = True
+    est_gyro = False
+    for c in range(1, 10):
+        if est[c] != 0.0:
+            est_gyro = True
     nc = pxc.shape[1]
     A_c = np.empty((N_STATES, nc))
     # Pcc changes only when a parameter is estimated: save it (for the gate) only then.
@@ -574,6 +578,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     # samples back, whose noise is independent of the innovation's (lever_mem[4:7]).
     wlev = np.empty(3)
     wjac = np.empty(3)
+    wtmp = np.empty(3)
+    wraw = np.empty(3)
     lever_sigma = gyro_sigma.copy()
     if kind != KIND_POINT:
         lever_sigma *= math.sqrt(2.5)
@@ -588,6 +594,14 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             lever_mem[4 + i] = lever_mem[i]
             lever_mem[i] = gyro[k, i]
         lever_mem[3] = min(lever_mem[3] + 1.0, 2.0)
+        if est_gyro:
+            # The lever terms take the rate less the estimated scale factors too (wlev is
+            # raw: the measurement models subtract the bias; wjac is bias-free).
+            compensate_rate(wlev, bias, c_hat, wtmp)
+            for i in range(3):
+                wlev[i] = wtmp[i] + bias[3 + i]
+                wraw[i] = wjac[i] + bias[3 + i]
+            compensate_rate(wraw, bias, c_hat, wjac)
         compensate_rate(gyro[k], bias, c_hat, w)
         for i in range(3):
             f[i] = accel[k, i] - bias[i]
@@ -642,7 +656,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         if nhc_flag[k]:
             v_x = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
             # Tyre slip: the NHC point moves sideways by slip * omega_z * v_x.
-            z2[0] = nhc_z[k, 0] + nhc_slip[0] * (gyro[k, 2] - bias[5]) * v_x
+            z2[0] = nhc_z[k, 0] + nhc_slip[0] * w[2] * v_x
             z2[1] = nhc_z[k, 1]
             for i in range(2):
                 s2[i] = nhc_sigma[i] + nhc_sigma_speed[i] * abs(v_x)

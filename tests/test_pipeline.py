@@ -1,5 +1,7 @@
 """The navigation pipeline on bench trials: the mechanization agrees with the bench's truth."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -71,6 +73,31 @@ def test_prefilter_option_navigates_like_the_calibration_it_refines():
     m = trial.score_run(bench, run, "zupt+nhc")
     assert m["final_error_m"] < 3.0 * plain["final_error_m"] + 0.5
     assert m["twodrms_m"] < 3.0 * plain["twodrms_m"] + 0.5
+
+
+def test_estimated_scale_factors_reach_the_metrics():
+    """nav.estimate_scale_factors: the estimate and its sigma land in metrics.json's dict."""
+    from bench.sensors import chain as chain_mod
+
+    sets = ["nav.aids=zupt+nhc+odo", "drive.laps=1"]
+    bench = trial.run_bench(load_scenario("triangle-3-stops", sets), 2, progress=lambda f: None)
+    plain = trial.score_run(bench, trial.navigate_bench(bench), "zupt+nhc+odo")
+    assert "estimated_scale_factors" not in plain
+    est = load_scenario("triangle-3-stops", [*sets, "nav.estimate_scale_factors=gz"])
+    aux = dict(bench.aux)
+    aux["aid_config"] = trial.aiding_data(est, bench.truth, 2, bench.profile)["aid_config"]
+    assert aux["aid_config"] == dataclasses.replace(
+        bench.aux["aid_config"], estimate_scale_factors="gz"
+    )
+    run = trial.navigate_bench(
+        trial.BenchRun(est, 2, bench.truth, bench.samples, bench.profile, bench.error_model, aux)
+    )
+    m = trial.score_run(bench, run, "zupt+nhc+odo")
+    gz = m["estimated_scale_factors"]["gz"]
+    assert list(m["estimated_scale_factors"]) == ["gz"]
+    true = chain_mod.chain_for(est.sensor, 2, bench.truth.dt).gyro.scale_error[2] * 1e6
+    assert 0 < gz["sigma_ppm"] < 1e4  # below the profile's 1 % prior
+    assert abs(gz["estimate_ppm"] - true) < 3 * gz["sigma_ppm"], (gz, true)
 
 
 def test_prefilter_needs_a_calibration():
