@@ -235,48 +235,9 @@ def schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S_out, keep, est):
     for i in range(m):
         for j in range(m):
             nis += y[i] * Si[i, j] * y[j]
-    K = np.zeros((n, m))
-    for i in range(n):
-        if keep[i] == 0.0:
-            continue
-        for j in range(m):
-            s = 0.0
-            for k in range(m):
-                s += Cxy[i, k] * Si[k, j]
-            K[i, j] = s
-    for i in range(n):
-        s = 0.0
-        for j in range(m):
-            s += K[i, j] * y[j]
-        dx[i] += s
-    KS = np.zeros((n, m))
-    for i in range(n):
-        for j in range(m):
-            s = 0.0
-            for k in range(m):
-                s += K[i, k] * S_out[k, j]
-            KS[i, j] = s
-    for i in range(n):
-        for j in range(i, n):
-            s = P[i, j]
-            for k in range(m):
-                s += -K[i, k] * Cxy[j, k] - Cxy[i, k] * K[j, k] + KS[i, k] * K[j, k]
-            P[i, j] = s
-            P[j, i] = s
-    Kc = np.zeros((nc if n_est else 0, m))
-    if n_est:
-        for c in range(nc):
-            if est[c] == 0.0:
-                continue
-            for j in range(m):
-                s = 0.0
-                for k in range(m):
-                    s += Ccy[c, k] * Si[k, j]
-                Kc[c, j] = s
-            s = 0.0
-            for j in range(m):
-                s += Kc[c, j] * y[j]
-            dc[c] += s
+    K = _masked_gain(Cxy, Si, keep, y, dx)
+    KS = _joseph_symmetric(P, K, Cxy, S_out)
+    Kc = _masked_gain(Ccy, Si, est, y, dc) if n_est else np.zeros((0, m))
     for i in range(n):
         for c in range(nc):
             s = 0.0
@@ -292,21 +253,53 @@ def schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S_out, keep, est):
                 for k in range(m):
                     s += (Cxy[i, k] - KS[i, k]) * Kc[c, k]
                 pxc[i, c] -= s
-        KcS = np.zeros((nc, m))
-        for c in range(nc):
-            for j in range(m):
-                s = 0.0
-                for k in range(m):
-                    s += Kc[c, k] * S_out[k, j]
-                KcS[c, j] = s
-        for c in range(nc):
-            for e in range(c, nc):
-                s = Pcc[c, e]
-                for k in range(m):
-                    s += -Kc[c, k] * Ccy[e, k] - Ccy[c, k] * Kc[e, k] + KcS[c, k] * Kc[e, k]
-                Pcc[c, e] = s
-                Pcc[e, c] = s
+        _joseph_symmetric(Pcc, Kc, Ccy, S_out)
     return nis
+
+
+@numba.njit(cache=True, inline="always")
+def _masked_gain(Cxy, Si, mask, y, d):
+    """Return ``K = Cxy S^-1`` (r, m) with the rows where ``mask == 0`` zeroed; ``d += K y``."""
+    r, m = Cxy.shape
+    K = np.zeros((r, m))
+    for i in range(r):
+        if mask[i] == 0.0:
+            continue
+        for j in range(m):
+            s = 0.0
+            for k in range(m):
+                s += Cxy[i, k] * Si[k, j]
+            K[i, j] = s
+        s = 0.0
+        for j in range(m):
+            s += K[i, j] * y[j]
+        d[i] += s
+    return K
+
+
+@numba.njit(cache=True, inline="always")
+def _joseph_symmetric(X, K, Cxy, S):
+    """``X += -K Cxy^T - Cxy K^T + (K S) K^T``, kept symmetric; returns ``K S``.
+
+    The Joseph form for an arbitrary gain ``K`` (r, m) of a block ``X`` (r, r) whose
+    covariance with the innovation is ``Cxy`` (r, m); ``S`` (m, m) the innovation's.
+    """
+    r, m = K.shape
+    KS = np.zeros((r, m))
+    for i in range(r):
+        for j in range(m):
+            s = 0.0
+            for k in range(m):
+                s += K[i, k] * S[k, j]
+            KS[i, j] = s
+    for i in range(r):
+        for j in range(i, r):
+            s = X[i, j]
+            for k in range(m):
+                s += -K[i, k] * Cxy[j, k] - Cxy[i, k] * K[j, k] + KS[i, k] * K[j, k]
+            X[i, j] = s
+            X[j, i] = s
+    return KS
 
 
 @numba.njit(cache=True)
