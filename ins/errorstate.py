@@ -461,16 +461,21 @@ def _update_c(
 
 
 @numba.njit(cache=True, inline="always")
+def _rate_less_estimates(u0, u1, u2, c_hat, w):
+    """Set ``w = (I - E^) u`` for a bias-free rate ``u``; ``E^`` from ``c_hat`` 1-9."""
+    w[0] = u0 - c_hat[1] * u0 - c_hat[4] * u1 - c_hat[5] * u2
+    w[1] = u1 - c_hat[6] * u0 - c_hat[2] * u1 - c_hat[7] * u2
+    w[2] = u2 - c_hat[8] * u0 - c_hat[9] * u1 - c_hat[3] * u2
+
+
+@numba.njit(cache=True, inline="always")
 def compensate_rate(gyro_k, bias, c_hat, w):
     """Set ``w = (I - E^)(omega_m - b^_g)``, the rate less the estimated gyro errors.
 
     ``E^`` holds the estimated scale factors and misalignments, ``c_hat`` (N_CONSIDER,)
     1-9 (:data:`N_CONSIDER`); zero where they are only considered.
     """
-    u0, u1, u2 = gyro_k[0] - bias[3], gyro_k[1] - bias[4], gyro_k[2] - bias[5]
-    w[0] = u0 - c_hat[1] * u0 - c_hat[4] * u1 - c_hat[5] * u2
-    w[1] = u1 - c_hat[6] * u0 - c_hat[2] * u1 - c_hat[7] * u2
-    w[2] = u2 - c_hat[8] * u0 - c_hat[9] * u1 - c_hat[3] * u2
+    _rate_less_estimates(gyro_k[0] - bias[3], gyro_k[1] - bias[4], gyro_k[2] - bias[5], c_hat, w)
 
 
 @numba.njit(cache=True, inline="always")
@@ -544,22 +549,15 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     # feeds on correlations that unmodelled errors built up; zeroed (a Schmidt update).
     keep_still = np.ones(N_STATES)
     keep_still[PSI + 2] = 0.0
-    est_acc = False
-    for c in range(10, 19):
-        if est[c] != 0.0:
-            est_acc = True
-    est_gyro = False
-    for c in range(1, 10):
-        if est[c] != 0.0:
-            est_gyro = True
     nc = pxc.shape[1]
-    A_c = np.empty((N_STATES, nc))
-    # Pcc changes only when a parameter is estimated: save it (for the gate) only then.
-    n_est = 0
+    est_gyro = est_acc = False  # estimated gyro (1-9) or accelerometer (10-18) parameters
     for c in range(nc):
         if est[c] != 0.0:
-            n_est += 1
-    save = (P_save, np.empty_like(pxc), np.empty((nc if n_est else 0, nc)))
+            est_gyro = est_gyro or c < 10
+            est_acc = est_acc or c >= 10
+    A_c = np.empty((N_STATES, nc))
+    # Pcc changes only when a parameter is estimated: save it (for the gate) only then.
+    save = (P_save, np.empty_like(pxc), np.empty((nc if est_gyro or est_acc else 0, nc)))
     dc = np.zeros(nc)
     hc3, hc2 = np.zeros((3, nc)), np.zeros((2, nc))
     hc_odo = np.zeros((1, nc))
@@ -579,7 +577,6 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     wlev = np.empty(3)
     wjac = np.empty(3)
     wtmp = np.empty(3)
-    wraw = np.empty(3)
     lever_sigma = gyro_sigma.copy()
     if kind != KIND_POINT:
         lever_sigma *= math.sqrt(2.5)
@@ -600,8 +597,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             compensate_rate(wlev, bias, c_hat, wtmp)
             for i in range(3):
                 wlev[i] = wtmp[i] + bias[3 + i]
-                wraw[i] = wjac[i] + bias[3 + i]
-            compensate_rate(wraw, bias, c_hat, wjac)
+            _rate_less_estimates(wjac[0], wjac[1], wjac[2], c_hat, wjac)
         compensate_rate(gyro[k], bias, c_hat, w)
         for i in range(3):
             f[i] = accel[k, i] - bias[i]
