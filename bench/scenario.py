@@ -178,17 +178,16 @@ class NavConfig:
 
     def validate(self) -> None:
         """Check the aid set and the estimated scale factors."""
-        from ins.aids import parse_aids, parse_scale_factors
+        from ins.aids import AIDS, SCALE_FACTORS, parse_aids, parse_scale_factors
 
-        for key, parse in (("aids", parse_aids), ("estimate_scale_factors", parse_scale_factors)):
+        for key, parse, expected in (
+            ("aids", parse_aids, f"none or a '+'-list of {', '.join(AIDS)}"),
+            ("estimate_scale_factors", parse_scale_factors,
+             f"none or a '+'-list of distinct {', '.join(SCALE_FACTORS)}"),
+        ):  # fmt: skip
             try:
                 parse(getattr(self, key))
             except ValueError:
-                expected = (
-                    "none or a '+'-list of paper, zupt, nhc, odo, gnss, mark"
-                    if key == "aids"
-                    else "none or a '+'-list of distinct gx, gy, gz, ax, ay, az"
-                )
                 raise ConfigError(f"nav.{key}", getattr(self, key), expected) from None
 
 

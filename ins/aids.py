@@ -566,6 +566,7 @@ def run(
         calibrated_s=options.calibrate_s if calibrated else 0.0,
         pos_m=float(getattr(init, "sigma_pos_m", 0.01)),
     )
+    config = aux.get("aid_config", AidConfig())
     x0 = np.r_[init.lat, init.lon, init.alt, np.asarray(init.v_n, float), np.asarray(q0, float)]
     yaw = float(np.arctan2(2 * (q0[0] * q0[3] + q0[1] * q0[2]), 1 - 2 * (q0[2] ** 2 + q0[3] ** 2)))
     names = parse_aids(options.aids)
@@ -573,7 +574,7 @@ def run(
         t, gyro, accel, kind=kind, t0=t0 if kind == "interval_mean" else None, x0=x0,
         sigmas=sig, model=error_model, aids=options.aids, vertical=options.vertical,
         h_ref=init.alt, odometer=aux.get("odometer"), gnss=aux.get("gnss"),
-        mark=aux.get("mark"), config=config_of(aux),
+        mark=aux.get("mark"), config=config,
         P0=sig.covariance(yaw, levelled=alignment is not None),
         record_cov=bool(aux.get("record_cov", False)),
     )  # fmt: skip
@@ -601,7 +602,7 @@ def run(
             }
     extras = {"writer": writer, "predicted_twodrms_m": res.predicted_twodrms_m(), "result": res,
               "nis": nis, "aids": sorted(names)}  # fmt: skip
-    estimated = parse_scale_factors(config_of(aux).estimate_scale_factors)
+    estimated = parse_scale_factors(config.estimate_scale_factors)
     if estimated and res.c_hat is not None and res.c_sigma is not None:
         by_index = {v: k for k, v in SCALE_FACTORS.items()}
         extras["estimated_scale_factors"] = {
@@ -610,11 +611,6 @@ def run(
             for c in estimated
         }  # fmt: skip
     return res.solution, extras
-
-
-def config_of(aux: dict) -> AidConfig:
-    """Return the aid configuration of a pipeline's ``aux`` (the defaults when it has none)."""
-    return aux.get("aid_config", AidConfig())
 
 
 def write_odometer_csv(path, data: OdometerData) -> None:
