@@ -174,6 +174,12 @@ def navigate_bench(bench: BenchRun, aids: str | None = None, record_cov: bool = 
     )
 
 
+def _estimates(extras: dict[str, Any]) -> dict[str, Any]:
+    """Return the filter's estimated scale factors for metrics.json (empty if none)."""
+    key = "estimated_scale_factors"
+    return {key: extras[key]} if key in extras else {}
+
+
 def score_run(bench: BenchRun, run: Any, aids: str) -> dict[str, Any]:
     """Metrics of a navigation run against the bench's truth (the truth.csv rate)."""
     from bench import truth as truth_mod
@@ -182,8 +188,7 @@ def score_run(bench: BenchRun, run: Any, aids: str) -> dict[str, Any]:
     metrics = scoring.score(truth_track(t20), run.solution, t_start=run.t_start)
     metrics.update(run.summary())
     metrics.update({k: v for k, v in run.extras.items() if k.endswith("_m") or k.endswith("_deg")})
-    if "estimated_scale_factors" in run.extras:
-        metrics["estimated_scale_factors"] = run.extras["estimated_scale_factors"]
+    metrics.update(_estimates(run.extras))
     metrics["scenario"] = bench.scenario.name
     metrics["seed"] = bench.seed
     metrics["sensor_profile"] = bench.profile.name
@@ -363,6 +368,17 @@ VEHICLE_KEYS = (
 )  # fmt: skip
 
 
+def _vehicle_value(v: Any) -> Any:
+    """Return an AidConfig value from imu.json's "vehicle" block.
+
+    A list becomes a tuple of floats, a string stays (``estimate_scale_factors``), anything
+    else becomes a float.
+    """
+    if isinstance(v, list):
+        return tuple(float(x) for x in v)
+    return v if isinstance(v, str) else float(v)
+
+
 def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:
     """Record in imu.json the samples' group delay, the IMU's surveyed start and the NHC arm."""
     import json
@@ -437,17 +453,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
 
         aux["aid_config"] = AidConfig(
             nhc_lever_b=tuple(float(v) for v in vehicle.get("nhc_lever_b_m", (0.0, 0.0, 0.0))),
-            **{
-                k: (
-                    tuple(float(x) for x in v)
-                    if isinstance(v, list)
-                    else v
-                    if isinstance(v, str)
-                    else float(v)
-                )
-                for k, v in vehicle.items()
-                if k in VEHICLE_KEYS
-            },
+            **{k: _vehicle_value(v) for k, v in vehicle.items() if k in VEHICLE_KEYS},
         )
     run = pipeline.navigate(
         log.t,
@@ -472,6 +478,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         truth = ins_io.read_trajectory_csv(args.truth)
         metrics = {**scoring.score(truth, run.solution, t_start=run.t_start), **metrics}
         metrics.update({k: v for k, v in run.extras.items() if k.endswith("_m")})
+        metrics.update(_estimates(run.extras))
         write_json(out / "metrics.json", metrics)
     return metrics
 

@@ -101,6 +101,21 @@ def test_nav_on_the_trial_log_reproduces_the_trial(static_trial, tmp_path):
     assert b["twodrms_m"] == pytest.approx(a["twodrms_m"], rel=1e-3, abs=1e-3)
 
 
+def test_nav_on_the_trial_log_estimates_what_the_trial_estimated(tmp_path):
+    """imu.json carries nav.estimate_scale_factors: both metrics.json report the estimate."""
+    trial_dir = tmp_path / "trial"
+    sets = ["--set", "nav.estimate_scale_factors=gz", "--aids", "zupt"]
+    args = ["trial", "--scenario", "static-60", "--seed", "3", "--out", str(trial_dir)]
+    assert main([*args, "--no-figures", *sets]) == 0
+    nav = ["nav", str(trial_dir / "imu.csv"), "--out", str(tmp_path / "nav")]
+    assert main([*nav, "--truth", str(trial_dir / "truth.csv"), *_trial_init(trial_dir)]) == 0
+    a = json.loads((trial_dir / "metrics.json").read_text())["estimated_scale_factors"]
+    b = json.loads((tmp_path / "nav" / "metrics.json").read_text())["estimated_scale_factors"]
+    assert list(a) == list(b) == ["gz"]
+    assert b["gz"]["sigma_ppm"] == pytest.approx(a["gz"]["sigma_ppm"], rel=1e-3)
+    assert b["gz"]["estimate_ppm"] == pytest.approx(a["gz"]["estimate_ppm"], abs=1e-3 * 1e4)
+
+
 def test_nav_without_heading_gyrocompasses_and_reports_it_unusable(static_trial, tmp_path):
     rc = main(
         [
