@@ -9,8 +9,10 @@ stable, documented trial outputs:
 ``imu.csv``       the emitted IMU samples; ``imu_counts.csv`` raw A/D counts;
                   ``imu.json`` what a reader needs to interpret them
 ``nav.csv``       the INS solution, same columns and units as ``truth.csv``
-``metrics.json``  the scores (:mod:`ins.scoring`) and the alignment/calibration summary
-``track.png``     the driven path over the planned course; ``imu_raw.png`` the raw samples
+``metrics.json``  the scores (:mod:`ins.scoring`), the alignment/calibration summary and,
+                  with aids, what each aid's updates did (``updates``)
+``track.png``     the driven path over the planned course; ``imu_raw.png`` the raw samples;
+                  with aids ``updates.png``, each aid's summed heading and position changes
 ================  =============================================================
 
 Nothing global is left behind, and config and results are plain data, so trials run in
@@ -174,10 +176,14 @@ def navigate_bench(bench: BenchRun, aids: str | None = None, record_cov: bool = 
     )
 
 
-def _estimates(extras: dict[str, Any]) -> dict[str, Any]:
-    """Return the filter's estimated scale factors for metrics.json (empty if none)."""
-    key = "estimated_scale_factors"
-    return {key: extras[key]} if key in extras else {}
+def _filter_metrics(extras: dict[str, Any]) -> dict[str, Any]:
+    """Return what the aided filter adds to metrics.json (empty without aids).
+
+    ``updates`` (per measurement type: counts, mean NIS, and how far its updates moved the
+    heading and the position; ``ins.aids.InnovationLog.summary``) and, when it estimates
+    any, ``estimated_scale_factors``.
+    """
+    return {k: extras[k] for k in ("updates", "estimated_scale_factors") if k in extras}
 
 
 def score_run(bench: BenchRun, run: Any, aids: str) -> dict[str, Any]:
@@ -188,7 +194,7 @@ def score_run(bench: BenchRun, run: Any, aids: str) -> dict[str, Any]:
     metrics = scoring.score(truth_track(t20), run.solution, t_start=run.t_start)
     metrics.update(run.summary())
     metrics.update({k: v for k, v in run.extras.items() if k.endswith("_m") or k.endswith("_deg")})
-    metrics.update(_estimates(run.extras))
+    metrics.update(_filter_metrics(run.extras))
     metrics["scenario"] = bench.scenario.name
     metrics["seed"] = bench.seed
     metrics["sensor_profile"] = bench.profile.name
@@ -238,7 +244,21 @@ def run_trial(
             from bench.plot_imu import plot_raw_imu
 
             paths["imu_raw"] = str(plot_raw_imu(out / "imu_raw.png", samples))
+            if "result" in run.extras:
+                paths["updates"] = str(_plot_updates(out / "updates.png", bench, run))
     return TrialResult(metrics, paths, bench.truth, bench.samples, run)
+
+
+def _plot_updates(path: Path, bench: BenchRun, run: Any) -> Path:
+    """updates.png: each aid's summed heading and position changes, and the heading error."""
+    from bench.montecarlo import truth_at
+    from bench.plot_updates import plot_updates
+    from ins.attitude import euler_from_quat
+
+    sol = run.solution
+    yaw_true = euler_from_quat(truth_at(bench.truth, sol.t)[:, 6:10])[:, 2]
+    err = np.angle(np.exp(1j * (euler_from_quat(sol.q_nb)[:, 2] - yaw_true)))
+    return plot_updates(path, run.extras["result"].innovations, (sol.t, err))
 
 
 def truth_track(truth: Any) -> dict[str, Any]:
@@ -478,7 +498,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         truth = ins_io.read_trajectory_csv(args.truth)
         metrics = {**scoring.score(truth, run.solution, t_start=run.t_start), **metrics}
         metrics.update({k: v for k, v in run.extras.items() if k.endswith("_m")})
-        metrics.update(_estimates(run.extras))
+        metrics.update(_filter_metrics(run.extras))
         write_json(out / "metrics.json", metrics)
     return metrics
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -283,23 +284,70 @@ def build_schedule(
     return s, still
 
 
+#: innovations.csv's columns of :attr:`InnovationLog.change`: the attitude's rotation in
+#: deg, the gyro bias in deg/h (as nav_sigma.csv), the rest in SI units
+CHANGE_CSV_LABELS = tuple(
+    lab.replace("_rad_s", "_deg_h").replace("_rad", "_deg") for lab in es.CHANGE_LABELS
+)
+CHANGE_CSV_SCALE = np.r_[np.ones(6), np.full(3, np.degrees(1.0)), np.ones(3),
+                         np.full(3, np.degrees(1.0) * 3600.0)]  # fmt: skip
+
+
 @dataclass(frozen=True)
 class InnovationLog:
-    """One row per update: ``t`` (u,) s, ``type`` (u,), ``y``/``sigma`` (u, 3), ``nis`` (u,)."""
+    """One row per update: ``t`` (u,) s, ``type`` (u,), ``y``/``sigma`` (u, 3), ``nis`` (u,).
+
+    ``change`` (u, 15): what each update did to the estimate (``ins.errorstate``'s
+    ``CHANGE_LABELS``: the NED position and velocity moves, the nav-frame rotation of the
+    attitude, whose down component is the heading's change, and the bias estimates'
+    changes; zero for a rejected update). Summed by type (:meth:`summary`) it says which
+    aid moved the solution, and how far.
+    """
 
     t: Array
     type: NDArray[np.int64]
     y: Array
     sigma: Array
     nis: Array
+    change: Array
 
     def of(self, name: str) -> InnovationLog:
         """Select the rows of one measurement type (``"velocity"``, ``"zaru"``, ...)."""
         k = self.type == TYPE_NAMES.index(name)
-        return InnovationLog(self.t[k], self.type[k], self.y[k], self.sigma[k], self.nis[k])
+        return InnovationLog(
+            self.t[k], self.type[k], self.y[k], self.sigma[k], self.nis[k], self.change[k]
+        )
+
+    def summary(self) -> dict[str, dict[str, Any]]:
+        """Per measurement type present: what its updates saw and what they did.
+
+        ``count`` updates (``rejected`` of them by the gate), innovation ``dim``, the mean
+        ``mean_nis``; the summed change of the heading ``heading_change_deg`` (net) and
+        ``heading_change_abs_deg`` (of the magnitudes), and ``position_change_m``, the summed
+        horizontal moves of the position.
+        """
+        out: dict[str, dict[str, Any]] = {}
+        for code, name in enumerate(TYPE_NAMES):
+            k = self.type == code
+            if not k.any():
+                continue
+            yaw = np.degrees(self.change[k, es.PSI + 2])
+            out[name] = {
+                "count": int(k.sum()),
+                "rejected": int(np.sum(self.nis[k] < 0)),
+                "dim": int(np.sum(np.isfinite(self.y[np.flatnonzero(k)[0]]))),
+                "mean_nis": float(np.mean(np.abs(self.nis[k]))),
+                "heading_change_deg": float(yaw.sum()),
+                "heading_change_abs_deg": float(np.abs(yaw).sum()),
+                "position_change_m": float(np.hypot(*self.change[k, 0:2].T).sum()),
+            }
+        return out
 
     def write_csv(self, path) -> None:
-        """innovations.csv: t_s, type, unit, dim, y1..y3, sigma1..sigma3, nis, accepted."""
+        """innovations.csv: t_s, type, unit, dim, y1..y3, sigma1..sigma3, nis, accepted, d_*.
+
+        ``d_*``: the change of the estimate, :data:`CHANGE_CSV_LABELS`.
+        """
 
         def write(fh):
             w = csv.writer(fh)
@@ -317,8 +365,10 @@ class InnovationLog:
                     "sigma3",
                     "nis",
                     "accepted",
+                    *CHANGE_CSV_LABELS,
                 ]
             )
+            change = self.change * CHANGE_CSV_SCALE
             for i in range(self.t.size):
                 dim = int(np.sum(np.isfinite(self.y[i])))
                 w.writerow(
@@ -331,6 +381,7 @@ class InnovationLog:
                         *(f"{v:.6g}" for v in self.sigma[i]),
                         f"{abs(self.nis[i]):.6g}",
                         int(self.nis[i] >= 0),
+                        *(f"{v:.6g}" for v in change[i]),
                     ]
                 )
 
@@ -474,7 +525,9 @@ def run_nav(
         bs = np.vstack([np.asarray(bias0, float), bs])
         ss = np.vstack([np.sqrt(np.diag(P0)), ss])
         Ps = None if Ps is None else np.concatenate([P0[None], Ps])
-    log = InnovationLog(out.upd_t, out.upd_type, out.upd_y, out.upd_sigma, out.upd_nis)
+    log = InnovationLog(
+        out.upd_t, out.upd_type, out.upd_y, out.upd_sigma, out.upd_nis, out.upd_change
+    )
     return NavResult(
         NavSolution.from_states(ts, xs), bs, ss, log, still, names, Ps, out.c_hat, out.c_sigma
     )
@@ -544,7 +597,8 @@ def run(
 
     ``extras``: ``"writer"`` (callable ``out_dir -> {name: path}`` writing nav_sigma.csv and
     innovations.csv), ``"predicted_twodrms_m"`` (at the end of the run), ``"result"`` (the
-    :class:`NavResult`), ``"nis"`` (per measurement type: count, mean NIS, dim) and, when
+    :class:`NavResult`), ``"updates"`` (per measurement type, :meth:`InnovationLog.summary`:
+    counts, mean NIS, and how far its updates moved the heading and the position) and, when
     the filter estimates scale factors, ``"estimated_scale_factors"`` (name -> estimate and
     1-sigma at the end of the run, ppm).
     """  # fmt: skip
@@ -590,18 +644,8 @@ def run(
             "innovations": str(out / "innovations.csv"),
         }
 
-    nis = {}
-    for code, name in enumerate(TYPE_NAMES):
-        k = res.innovations.type == code
-        if k.any():
-            dim = int(np.sum(np.isfinite(res.innovations.y[np.flatnonzero(k)[0]])))
-            nis[name] = {
-                "count": int(k.sum()),
-                "dim": dim,
-                "mean": float(np.mean(np.abs(res.innovations.nis[k]))),
-            }
     extras = {"writer": writer, "predicted_twodrms_m": res.predicted_twodrms_m(), "result": res,
-              "nis": nis, "aids": sorted(names)}  # fmt: skip
+              "updates": res.innovations.summary(), "aids": sorted(names)}  # fmt: skip
     estimated = parse_scale_factors(config.estimate_scale_factors)
     if estimated and res.c_hat is not None and res.c_sigma is not None:
         by_index = {v: k for k, v in SCALE_FACTORS.items()}

@@ -146,7 +146,7 @@ from ins.strapdown import (
 Array = NDArray[np.float64]
 
 __all__ = [
-    "DR", "DV", "PSI", "BA", "BG", "N_STATES", "N_CONSIDER", "STATE_LABELS",
+    "DR", "DV", "PSI", "BA", "BG", "N_STATES", "N_CONSIDER", "STATE_LABELS", "CHANGE_LABELS",
     "consider_propagate", "consider_variances", "lever_consider_columns", "reset_frame",
     "schmidt_update",
 ]  # fmt: skip
@@ -428,16 +428,44 @@ ESTIMABLE = frozenset(range(1, 19))
 # --- the filter loop -----------------------------------------------------------------------
 
 
+#: Sign taking a correction ``dx`` to the change it makes to the estimate
+#: (:func:`correct`): position and velocity move by ``-dx``, the attitude turns by ``+psi``
+#: (a rotation of the nav frame), the bias estimates grow by ``+db``.
+CHANGE_SIGN = np.r_[-np.ones(6), np.ones(9)]
+#: Column labels of that change, SI units and radians (innovations.csv: degrees).
+CHANGE_LABELS = (
+    "d_north_m", "d_east_m", "d_down_m", "d_v_n_m_s", "d_v_e_m_s", "d_v_d_m_s",
+    "d_rot_n_rad", "d_rot_e_rad", "d_rot_d_rad",
+    "d_ba_x_m_s2", "d_ba_y_m_s2", "d_ba_z_m_s2", "d_bg_x_rad_s", "d_bg_y_rad_s", "d_bg_z_rad_s",
+)  # fmt: skip
+
+
+@numba.njit(cache=True)
+def applied_change(dx, vertical, change):
+    """Set ``change`` (15,) to what :func:`correct` does with ``dx`` to the estimate.
+
+    NED position (m) and velocity (m/s) moves, the nav-frame rotation of the attitude (rad;
+    ``d_rot_d`` is the heading's change) and the bias estimates' changes; a held vertical
+    channel (``vertical`` 2) does not move.
+    """
+    for i in range(N_STATES):
+        change[i] = CHANGE_SIGN[i] * dx[i]
+    if vertical == 2:
+        change[2] = change[5] = 0.0
+
+
 @numba.njit(cache=True)
 def _update_c(
-    P, pxc, Pcc, x, bias, c_hat, dx, dc, y, H, hc, R, S, gate, vertical, save, keep, est
+    P, pxc, Pcc, x, bias, c_hat, dx, dc, y, H, hc, R, S, gate, vertical, save, keep, est, change
 ):
     """One gated Schmidt update (:func:`schmidt_update`) and closed-loop correction; NIS.
 
     ``save`` holds scratch copies (P, pxc, Pcc) to restore when the gate rejects. The
-    estimated parameters' corrections go into ``c_hat``.
+    estimated parameters' corrections go into ``c_hat``. ``change`` (15,) receives what the
+    correction did to the estimate (:func:`applied_change`; zero when rejected).
     """
     m = y.shape[0]
+    change[:] = 0.0
     P_save, pxc_save, Pcc_save = save
     P_save[:, :] = P
     pxc_save[:, :] = pxc
@@ -454,6 +482,7 @@ def _update_c(
         dx[:] = 0.0
         return -1.0 if nis < 0.0 else -nis
     reset_frame(P, pxc, dx)
+    applied_change(dx, vertical, change)
     correct(x, bias, dx, vertical)
     for c in range(dc.shape[0]):
         c_hat[c] += dc[c]
@@ -490,10 +519,11 @@ def compensate_force(fd, c_hat, f):
 
 
 @numba.njit(cache=True)
-def _log(k, code, y, S, nis, n_log, log_k, log_type, log_y, log_s, log_nis):
+def _log(k, code, y, S, nis, change, n_log, log_k, log_type, log_y, log_s, log_nis, log_dx):
     if n_log >= log_k.shape[0]:
         return n_log
     log_k[n_log] = k
+    log_dx[n_log, :] = change
     log_type[n_log] = code
     for i in range(3):
         if i < y.shape[0]:
@@ -516,7 +546,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     gnss_sigma,
     gnss_lever,
     mark_flag, mark_lla, mark_sigma, mark_lever, gate, lever_mem,
-    out_x, out_bias, out_sig, out_P, log_k, log_type, log_y, log_s, log_nis,
+    out_x, out_bias, out_sig, out_P, log_k, log_type, log_y, log_s, log_nis, log_dx,
 ):  # fmt: skip
     """Run the closed-loop error-state filter over a block of samples, in place.
 
@@ -526,7 +556,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     ``out_x`` (n, 10), ``out_bias`` (n, 6), ``out_sig`` (n, 15) holds the state after
     sample k and its updates, ``out_P`` (n, 15, 15) its covariance (or pass a (0, 15, 15)
     array to skip it). Log rows: sample index in the block, type code,
-    innovation (3, NaN-padded), its sigma, NIS (negative: rejected by the gate).
+    innovation (3, NaN-padded), its sigma, NIS (negative: rejected by the gate), the change
+    the update made to the estimate (15, :func:`applied_change`).
     Returns the number of log rows written.
     """
     F = np.zeros((N_STATES, N_STATES))
@@ -534,6 +565,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     P_save = np.empty((N_STATES, N_STATES))
     C = np.empty((3, 3))
     dx = np.zeros(N_STATES)
+    change = np.zeros(N_STATES)  # what an update did to the estimate (log_dx)
     w = np.empty(3)
     f = np.empty(3)
     y3, H3, R3, S3 = np.empty(3), np.empty((3, N_STATES)), np.empty((3, 3)), np.empty((3, 3))
@@ -636,18 +668,24 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             velocity_model(x, vel_z[k], vel_sigma[k], y3, H3, R3)
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
-                keep_still, est,
+                keep_still, est, change,
             )
-            n_log = _log(k, VELOCITY, y3, S3, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
+            n_log = _log(
+                k, VELOCITY, y3, S3, nis, change, n_log, log_k, log_type, log_y, log_s,
+                log_nis, log_dx,
+            )
         if zaru_flag[k] or nhc_flag[k] or odo_flag[k] or gnss_flag[k] or mark_flag[k]:
             dcm_jit(x, C)
         if zaru_flag[k]:
             zaru_model(x, C, bias, gyro[k], zaru_sigma, y3, H3, R3)
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
-                keep_still, est,
+                keep_still, est, change,
             )
-            n_log = _log(k, ZARU, y3, S3, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
+            n_log = _log(
+                k, ZARU, y3, S3, nis, change, n_log, log_k, log_type, log_y, log_s,
+                log_nis, log_dx,
+            )
             dcm_jit(x, C)
         if nhc_flag[k]:
             v_x = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
@@ -661,9 +699,12 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             lever_consider_columns(H2, wjac, hc2)
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y2, H2, hc2, R2, S2, gate, vertical, save,
-                keep_all, est,
+                keep_all, est, change,
             )
-            n_log = _log(k, NHC, y2, S2, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
+            n_log = _log(
+                k, NHC, y2, S2, nis, change, n_log, log_k, log_type, log_y, log_s,
+                log_nis, log_dx,
+            )
             dcm_jit(x, C)
         if odo_flag[k]:
             z1[0] = odo_z[k]
@@ -682,25 +723,34 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             lever_consider_columns(H1, wjac, hc_odo)
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y1, H1, hc_odo, R1, S1, gate, vertical, save,
-                keep_all, est,
+                keep_all, est, change,
             )
-            n_log = _log(k, ODOMETER, y1, S1, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
+            n_log = _log(
+                k, ODOMETER, y1, S1, nis, change, n_log, log_k, log_type, log_y, log_s,
+                log_nis, log_dx,
+            )
             dcm_jit(x, C)
         if gnss_flag[k]:
             position_model(x, C, gnss_lever, gnss_lla[k], gnss_sigma[k], y3, H3, R3)
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
-                keep_all, est,
+                keep_all, est, change,
             )
-            n_log = _log(k, GNSS, y3, S3, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
+            n_log = _log(
+                k, GNSS, y3, S3, nis, change, n_log, log_k, log_type, log_y, log_s,
+                log_nis, log_dx,
+            )
             dcm_jit(x, C)
         if mark_flag[k]:
             position_model(x, C, mark_lever, mark_lla, mark_sigma, y3, H3, R3)
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
-                keep_all, est,
+                keep_all, est, change,
             )
-            n_log = _log(k, MARK, y3, S3, nis, n_log, log_k, log_type, log_y, log_s, log_nis)
+            n_log = _log(
+                k, MARK, y3, S3, nis, change, n_log, log_k, log_type, log_y, log_s,
+                log_nis, log_dx,
+            )
         if odo_mean[0] > 0.0 or odo_slip[0] != 0.0:
             dcm_jit(x, C)
             w1, w2 = wlev[1] - bias[4], wlev[2] - bias[5]
@@ -847,6 +897,8 @@ class FilterChunk:
     upd_y: Array  #: (u, 3) innovation h(x^) - z, NaN-padded (NED m for positions)
     upd_sigma: Array  #: (u, 3) sqrt(diag S)
     upd_nis: Array  #: (u,) NIS; negative when the gate rejected the update
+    #: (u, 15) what each update did to the estimate (CHANGE_LABELS; zero when rejected)
+    upd_change: Array
     P: Array | None = None  #: (n, 15, 15) covariance per row when recorded
     #: consider parameters after the block (:data:`N_CONSIDER`): estimates (zero where
     #: only considered) and 1-sigma
@@ -946,6 +998,7 @@ class ErrorStateFilter:
         out_P = np.empty((n if record_cov else 0, N_STATES, N_STATES))
         lk, lt = np.empty(m, np.int64), np.empty(m, np.int64)
         ly, ls, ln = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
+        ld = np.empty((m, N_STATES))
         nz = self.noise
         if self.Pcc is None:
             self.Pcc = np.diag(consider_variances(nz, 0.0))
@@ -956,14 +1009,14 @@ class ErrorStateFilter:
             self.kind, self.vertical,
             self.h_ref, self.k1, self.k2, nz.q_a, nz.q_g, nz.q_ba, nz.tau_g, nz.var_bg,
             self.hold_var, *schedule.arrays(), self.lever_mem,
-            out_x, out_b, out_s, out_P, lk, lt, ly, ls, ln,
+            out_x, out_b, out_s, out_P, lk, lt, ly, ls, ln, ld,
         )  # fmt: skip
         if n:
             self.t = float(t[-1])
         self.n_seen += n
         P = out_P if record_cov else None
         return FilterChunk(
-            t, out_x, out_b, out_s, t[lk[:u]], lt[:u], ly[:u], ls[:u], ln[:u], P,
+            t, out_x, out_b, out_s, t[lk[:u]], lt[:u], ly[:u], ls[:u], ln[:u], ld[:u], P,
             self.c_hat.copy(), np.sqrt(np.maximum(np.diag(self.Pcc), 0.0)),
         )  # fmt: skip
 

@@ -425,6 +425,16 @@ def test_run_nav_outputs(drive, tmp_path):
     inn = list(csv.DictReader(open(tmp_path / "innovations.csv")))
     assert {r["type"] for r in inn} == {"velocity", "zaru", "nhc"}
     assert len(inn) == res.innovations.t.size
+    # The summary adds up the logged changes: only the NHC turns the heading.
+    summary = res.innovations.summary()
+    for name, u in summary.items():
+        yaw = [float(r["d_rot_d_deg"]) for r in inn if r["type"] == name]
+        assert u["count"] == len(yaw) and u["rejected"] == 0
+        assert u["heading_change_deg"] == pytest.approx(sum(yaw), rel=1e-4, abs=1e-9)
+        assert u["heading_change_abs_deg"] == pytest.approx(sum(map(abs, yaw)), rel=1e-4)
+    assert summary["nhc"]["heading_change_abs_deg"] > 0.0
+    assert summary["velocity"]["heading_change_abs_deg"] == 0.0
+    assert summary["zaru"]["heading_change_abs_deg"] == 0.0
 
 
 def test_aiding_logs_round_trip(tmp_path):

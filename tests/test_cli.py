@@ -1,5 +1,6 @@
 """The command line: outputs of trial and nav, and one-line errors with exit code 2."""
 
+import csv
 import json
 import shutil
 import subprocess
@@ -102,7 +103,10 @@ def test_nav_on_the_trial_log_reproduces_the_trial(static_trial, tmp_path):
 
 
 def test_nav_on_the_trial_log_estimates_what_the_trial_estimated(tmp_path):
-    """imu.json carries nav.estimate_scale_factors: both metrics.json report the estimate."""
+    """imu.json carries nav.estimate_scale_factors: both metrics.json report the estimate.
+
+    Both also carry the updates' summary, which adds up innovations.csv.
+    """
     trial_dir = tmp_path / "trial"
     sets = ["--set", "nav.estimate_scale_factors=gz", "--aids", "zupt"]
     args = ["trial", "--scenario", "static-60", "--seed", "3", "--out", str(trial_dir)]
@@ -114,6 +118,19 @@ def test_nav_on_the_trial_log_estimates_what_the_trial_estimated(tmp_path):
     assert list(a) == list(b) == ["gz"]
     assert b["gz"]["sigma_ppm"] == pytest.approx(a["gz"]["sigma_ppm"], rel=1e-3)
     assert b["gz"]["estimate_ppm"] == pytest.approx(a["gz"]["estimate_ppm"], abs=1e-3 * 1e4)
+    ua = json.loads((trial_dir / "metrics.json").read_text())["updates"]
+    ub = json.loads((tmp_path / "nav" / "metrics.json").read_text())["updates"]
+    rows = list(csv.DictReader(open(trial_dir / "innovations.csv")))
+    assert set(ua) == set(ub) == {"velocity", "zaru"}
+    for name, u in ua.items():
+        mine = [r for r in rows if r["type"] == name]
+        assert u["count"] == ub[name]["count"] == len(mine) > 100
+        assert u["mean_nis"] == pytest.approx(np.mean([float(r["nis"]) for r in mine]), rel=1e-5)
+        moves = [np.hypot(float(r["d_north_m"]), float(r["d_east_m"])) for r in mine]
+        assert u["position_change_m"] == pytest.approx(sum(moves), rel=1e-4) and sum(moves) > 0
+        # at a standstill the yaw gain is masked: the stops never turn the heading
+        assert u["heading_change_abs_deg"] == 0.0
+        assert all(float(r["d_rot_d_deg"]) == 0.0 for r in mine)
 
 
 def test_nav_without_heading_gyrocompasses_and_reports_it_unusable(static_trial, tmp_path):

@@ -477,3 +477,78 @@ def test_reset_frame_keeps_a_rotated_velocity_error_rotation_consistent():
     J2 = J.copy()
     J2[3:6] = np.cross(v + d, [0.0, 0.0, 1.0])
     assert np.allclose(P, np.outer(J2, J2) * s**2, atol=1e-15)
+
+
+def _turning_run(schedule_of, n=40):
+    """A car on a 4 m/s, 0.3 rad/s circle with a loose P0; ``schedule_of(n)`` its updates."""
+    from ins.imu_model import ImuErrorModel
+
+    z3 = (0.0, 0.0, 0.0)
+    model = ImuErrorModel(
+        (2e-3,) * 3, z3, z3, (300.0,) * 3, (1e-4,) * 3, z3, z3, (300.0,) * 3,
+        gyro_scale_factor_ppm=(0.0, 0.0, 1e4),
+    )  # fmt: skip
+    noise = es.FilterNoise.from_error_model(model)
+    speed, rate = 4.0, 0.3
+    x0 = sd.initial_state(0.6, 0.2, 10.0, [speed, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+    g = float(earth.gravity(0.6, 10.0))
+    t = np.arange(1, n + 1) * 0.05
+    gyro = np.tile([0.0, 0.0, rate], (n, 1))
+    accel = np.tile([0.0, speed * rate, -g], (n, 1))
+    P0 = np.diag(np.r_[np.full(3, 1.0), np.full(3, 0.1), np.full(3, 0.05),
+                       np.full(3, 0.01), np.full(3, 1e-3)] ** 2)  # fmt: skip
+    flt = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free")
+    return flt.run(t, gyro, accel, schedule_of(n))
+
+
+def _every_update(n, without=None):
+    """NHC, odometer, GNSS, ZUPT and ZARU updates at samples 10-30, biased measurements."""
+    flags = {name: np.zeros(n, bool) for name in ("nhc", "odo", "gnss", "vel", "zaru")}
+    at = {"nhc": (10, 21), "odo": (14, 25), "gnss": (18,), "vel": (28,), "zaru": (30,)}
+    for name, ks in at.items():
+        flags[name][list(ks)] = True
+    if without is not None:
+        flags[without[0]][without[1]] = False
+    lla = np.tile([0.6 + 2.0 / 6.4e6, 0.2, 11.0], (n, 1))
+    return es.Schedule(
+        n,
+        nhc_flag=flags["nhc"], nhc_z=np.tile([0.05, -0.02], (n, 1)), nhc_sigma=(0.02, 0.02),
+        nhc_lever=(-1.0, 0.0, 0.5),
+        odo_flag=flags["odo"], odo_z=np.full(n, 4.1), odo_sigma=np.full(n, 0.03),
+        gnss_flag=flags["gnss"], gnss_lla=lla, gnss_sigma=np.full((n, 3), 1.0),
+        vel_flag=flags["vel"], vel_z=np.zeros((n, 3)), vel_sigma=np.full((n, 3), 0.01),
+        zaru_flag=flags["zaru"], zaru_sigma=(1e-3, 1e-3, 1e-3),
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "name, k", [("nhc", 10), ("nhc", 21), ("odo", 14), ("gnss", 18), ("vel", 28), ("zaru", 30)]
+)
+def test_the_logged_change_is_what_the_update_did_to_the_estimate(name, k):
+    # Oracle: the same run without that one update. After sample k the two estimates differ
+    # by exactly the change the update logged (its only update at that sample).
+    full = _turning_run(_every_update)
+    less = _turning_run(lambda n: _every_update(n, without=(name, k)))
+    row = int(np.flatnonzero(full.upd_t == full.t[k])[0])
+    assert np.sum(full.upd_t == full.t[k]) == 1
+    change = full.upd_change[row]
+    assert np.all(np.abs(change) > 0) or name in ("vel", "zaru")
+    diff = es.error_between(full.x[k], full.bias[k], less.x[k], less.bias[k])
+    diff[6:] *= -1.0  # error_between: psi = rotvec(q_less q_full^-1), db = b_less - b_full
+    # (positions: latitude and longitude resolve 1e-9 m in double precision)
+    np.testing.assert_allclose(change[:3], diff[:3], rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(change[3:], diff[3:], rtol=1e-6, atol=1e-14)
+    # ZUPT and ZARU never turn the heading: their yaw gain is masked at a standstill.
+    if name in ("vel", "zaru"):
+        assert change[8] == 0.0 and np.any(change[:6] != 0.0)
+
+
+def test_a_rejected_update_logs_no_change():
+    def gated(n):
+        s = _every_update(n)
+        return es.Schedule(**{**{k: getattr(s, k) for k in (*s._PER_SAMPLE, *s._CONSTANT)},
+                              "n": n, "gate": (np.inf, 1e-6, 1e-6, 1e-6)})  # fmt: skip
+
+    out = _turning_run(gated)
+    assert np.all(out.upd_nis < 0)
+    assert not np.any(out.upd_change)

@@ -35,3 +35,18 @@ def test_figures_command_writes_every_png(tmp_path):
     for name in ("track", "imu_raw", "allan_paper", "allan_hg4930", "prefilter_fig4"):
         png = tmp_path / f"{name}.png"
         assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+
+
+def test_plot_updates_draws_each_aid_and_the_heading_error(tmp_path):
+    from bench.plot_updates import plot_updates
+    from ins.aids import InnovationLog
+
+    u = 40
+    change = np.zeros((u, 15))
+    change[:, 8] = np.radians(0.1)
+    change[:, 0] = 0.01
+    kinds = np.r_[np.zeros(20, np.int64), np.full(20, 2)]  # velocity, nhc
+    log = InnovationLog(np.arange(u) * 0.5, kinds, np.zeros((u, 3)), np.ones((u, 3)),
+                        np.ones(u), change)  # fmt: skip
+    path = plot_updates(tmp_path / "updates.png", log, (np.arange(u) * 0.5, np.zeros(u)))
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000

@@ -1,0 +1,58 @@
+"""What each aid did to the solution: its updates' heading and position changes over time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ins import errorstate as es
+from ins.atomic import atomic_write
+from ins.measurements import TYPE_NAMES
+
+#: labels of the measurement types in the legend (ins.measurements.TYPE_NAMES)
+LABELS = {"velocity": "ZUPT", "zaru": "ZARU", "nhc": "NHC", "odometer": "odometer",
+          "gnss": "GNSS", "mark": "start mark"}  # fmt: skip
+
+
+def plot_updates(
+    path: str | Path, log: Any, heading_error: tuple[ArrayLike, ArrayLike] | None = None
+) -> Path:
+    """Save a PNG of the summed heading and position changes per aid type, atomically.
+
+    ``log`` an :class:`ins.aids.InnovationLog`; ``heading_error`` optional ``(t, err)``,
+    the solution's heading minus the truth's (rad), drawn beside the changes: an aid whose
+    summed change follows the error's negative is correcting it; one that runs away from it
+    is pushing the heading.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9.0, 6.5), dpi=110)
+    ax_h, ax_p = fig.subplots(2, 1, sharex=True)
+    for code, name in enumerate(TYPE_NAMES):
+        k = log.type == code
+        if not k.any():
+            continue
+        t = log.t[k]
+        yaw = np.degrees(np.cumsum(log.change[k, es.PSI + 2]))
+        moved = np.cumsum(np.hypot(log.change[k, 0], log.change[k, 1]))
+        label = f"{LABELS.get(name, name)} ({k.sum()} updates)"
+        ax_h.step(t, yaw, where="post", lw=1.1, label=label)
+        ax_p.step(t, moved, where="post", lw=1.1, label=label)
+    if heading_error is not None:
+        te, err = (np.asarray(a, float) for a in heading_error)
+        ax_h.plot(te, np.degrees(err), "k--", lw=0.9, label="heading error (estimate - truth)")
+    ax_h.set_ylabel("summed heading change, deg")
+    ax_h.set_title("What each aid's updates did to the solution")
+    ax_p.set_ylabel("summed horizontal position moves, m")
+    ax_p.set_xlabel("t, s")
+    for ax in (ax_h, ax_p):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    return atomic_write(path, lambda fh: fig.savefig(fh, format="png"), mode="wb")
