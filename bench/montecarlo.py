@@ -209,6 +209,30 @@ def band_fraction(values: np.ndarray, dof: int, runs: int, p: float = 0.95) -> f
     return float(np.mean((v >= lo) & (v <= hi)))
 
 
+def _updates_summary(per_seed: list[Any]) -> dict[str, Any]:
+    """Over the seeds, per aid type: what its updates did (``metrics.json``'s ``updates``).
+
+    The net heading change's mean and rms over the seeds (deg), the medians of its summed
+    magnitudes (deg), of the summed horizontal position moves (m) and of the mean NIS.
+    """
+    if not per_seed or any(u is None for u in per_seed):
+        return {}
+    out: dict[str, Any] = {}
+    for name in per_seed[0]:
+        rows = [u[name] for u in per_seed if name in u]
+        net = np.array([r["heading_change_deg"] for r in rows])
+        out[name] = {
+            "heading_change_deg_mean": float(net.mean()),
+            "heading_change_deg_rms": float(np.sqrt(np.mean(net**2))),
+            "median_heading_change_abs_deg": float(
+                np.median([r["heading_change_abs_deg"] for r in rows])
+            ),
+            "median_position_change_m": float(np.median([r["position_change_m"] for r in rows])),
+            "median_mean_nis": float(np.median([r["mean_nis"] for r in rows])),
+        }
+    return out
+
+
 def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
     """Medians of the metrics per aid set and, where recorded, NEES/NIS band fractions."""
     keys = ("twodrms_m", "final_error_m", "drift_pct", "predicted_twodrms_m", "max_error_m")
@@ -220,6 +244,9 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
             for k in keys
             if any(m.get(k) is not None for m in ms)
         }
+        upd = _updates_summary([m.get("updates") for m in ms])
+        if upd:
+            summ["updates"] = upd
         if "nees" in results[0]["aids"][aids]:
             n = min(len(r["aids"][aids]["nees"]["t"]) for r in results)
             cons: dict[str, Any] = {}

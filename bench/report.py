@@ -4,8 +4,9 @@ Tables (medians over the seeds; every run is reproducible from its seed):
 
 1. the paper's static case (``static-60``): 2drms by aid set, beside the paper's 2.3 m;
 2. aid sets on ``triangle-3-stops`` with the ``paper`` profile: 2drms, final error, drift %;
-3. which aid buys how much for which grade: final error by sensor profile and aid set;
-4. consistency of ``zupt+nhc+odo`` (NEES/NIS band fractions), when asked for.
+3. what each aid's updates do to the heading and the position (``metrics.json`` ``updates``);
+4. which aid buys how much for which grade: final error by sensor profile and aid set;
+5. consistency of ``zupt+nhc+odo`` (NEES/NIS band fractions), when asked for.
 """
 
 from __future__ import annotations
@@ -82,6 +83,25 @@ def make_report(out: Path, seeds: int = 10, consistency_seeds: int = 0) -> dict[
             f"| {a} | {_fmt(v['median_twodrms_m'])} | {_fmt(v['median_final_error_m'])} | "
             f"{_fmt(v.get('median_drift_pct'))} | {_fmt(v.get('median_predicted_twodrms_m'))} |"
         )
+    lines += [
+        "",
+        "## What each aid's updates do to the heading (`triangle-3-stops`, `paper` profile)",
+        "",
+        "Net heading change (mean and rms over the seeds), the median of its summed",
+        "magnitudes and of the summed horizontal position moves (metrics.json `updates`).",
+        "",
+        "| aid set | aid | net heading change, deg | summed \\|change\\|, deg "
+        "| position moves, m |",
+        "|---|---|---|---|---|",
+    ]
+    for a, v in tri["aids"].items():
+        for name, u in v.get("updates", {}).items():
+            lines.append(
+                f"| {a} | {name} | {u['heading_change_deg_mean']:+.2f} "
+                f"(rms {u['heading_change_deg_rms']:.2f}) | "
+                f"{_fmt(u['median_heading_change_abs_deg'], 1)} | "
+                f"{_fmt(u['median_position_change_m'], 1)} |"
+            )
     grades: dict[str, Any] = {}
     for prof in PROFILES:
         grades[prof] = (

@@ -8,12 +8,17 @@ from bench.cli import main
 def test_report_writes_every_table(tmp_path):
     assert main(["report", "--seeds", "1", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "report.md").read_text()
-    for heading in ("static 60 s case", "Aid sets on", "by sensor grade"):
+    for heading in ("static 60 s case", "Aid sets on", "do to the heading", "by sensor grade"):
         assert heading in text
     data = json.loads((tmp_path / "report.json").read_text())
     assert set(data["grades"]) == {"paper", "bmi088", "hg4930"}
     static = data["static-60"]["aids"]["zupt"]["median_twodrms_m"]
     assert static < 0.1  # the paper's static case with ZUPT, one seed
+    upd = data["triangle-3-stops"]["aids"]["zupt+nhc+odo"]["updates"]
+    assert set(upd) == {"velocity", "zaru", "nhc", "odometer"}
+    assert upd["velocity"]["heading_change_deg_rms"] == 0.0  # the stops never turn it
+    assert upd["odometer"]["median_position_change_m"] > 0.0
+    assert "updates" not in data["triangle-3-stops"]["aids"]["none"]  # no filter, no updates
 
 
 def test_perf_quick_writes_the_benchmarks(tmp_path):
