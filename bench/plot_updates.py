@@ -17,6 +17,17 @@ LABELS = {"velocity": "ZUPT", "zaru": "ZARU", "nhc": "NHC", "odometer": "odomete
           "gnss": "GNSS", "mark": "start mark"}  # fmt: skip
 
 
+def heading_error(solution: Any, t_ref: ArrayLike, yaw_ref: ArrayLike) -> np.ndarray:
+    """Return the solution's heading minus a reference's (rad, wrapped), at ``solution.t``.
+
+    ``t_ref`` (m,) s and ``yaw_ref`` (m,) rad (e.g. the truth), interpolated unwrapped.
+    """
+    from ins.attitude import euler_from_quat
+
+    ref = np.interp(solution.t, np.asarray(t_ref, float), np.unwrap(np.asarray(yaw_ref, float)))
+    return np.angle(np.exp(1j * (euler_from_quat(solution.q_nb)[:, 2] - ref)))
+
+
 def plot_updates(
     path: str | Path, log: Any, heading_error: tuple[ArrayLike, ArrayLike] | None = None
 ) -> Path:

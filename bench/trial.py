@@ -245,20 +245,23 @@ def run_trial(
 
             paths["imu_raw"] = str(plot_raw_imu(out / "imu_raw.png", samples))
             if "result" in run.extras:
-                paths["updates"] = str(_plot_updates(out / "updates.png", bench, run))
+                paths["updates"] = str(
+                    _plot_updates(out / "updates.png", run, truth.t, truth.rpy[:, 2])
+                )
     return TrialResult(metrics, paths, bench.truth, bench.samples, run)
 
 
-def _plot_updates(path: Path, bench: BenchRun, run: Any) -> Path:
-    """updates.png: each aid's summed heading and position changes, and the heading error."""
-    from bench.montecarlo import truth_at
-    from bench.plot_updates import plot_updates
-    from ins.attitude import euler_from_quat
+def _plot_updates(path: Path, run: Any, t_ref: Any = None, yaw_ref: Any = None) -> Path:
+    """Write updates.png: each aid's summed heading and position changes.
+
+    With a reference heading (the truth: ``t_ref``, ``yaw_ref`` rad), the solution's
+    heading error beside them.
+    """
+    from bench.plot_updates import heading_error, plot_updates
 
     sol = run.solution
-    yaw_true = euler_from_quat(truth_at(bench.truth, sol.t)[:, 6:10])[:, 2]
-    err = np.angle(np.exp(1j * (euler_from_quat(sol.q_nb)[:, 2] - yaw_true)))
-    return plot_updates(path, run.extras["result"].innovations, (sol.t, err))
+    err = None if t_ref is None else (sol.t, heading_error(sol, t_ref, yaw_ref))
+    return plot_updates(path, run.extras["result"].innovations, err)
 
 
 def truth_track(truth: Any) -> dict[str, Any]:
@@ -494,12 +497,15 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     paths: dict[str, str] = {}
     _write_filter_outputs(out, run, paths)
     metrics: dict[str, Any] = run.summary()
-    if args.truth is not None:
-        truth = ins_io.read_trajectory_csv(args.truth)
+    truth = None if args.truth is None else ins_io.read_trajectory_csv(args.truth)
+    if truth is not None:
         metrics = {**scoring.score(truth, run.solution, t_start=run.t_start), **metrics}
         metrics.update({k: v for k, v in run.extras.items() if k.endswith("_m")})
         metrics.update(_filter_metrics(run.extras))
         write_json(out / "metrics.json", metrics)
+    if "result" in run.extras:
+        ref = (None, None) if truth is None else (truth.t, truth.rpy[:, 2])
+        _plot_updates(out / "updates.png", run, *ref)
     return metrics
 
 

@@ -118,6 +118,8 @@ def test_nav_on_the_trial_log_estimates_what_the_trial_estimated(tmp_path):
     assert list(a) == list(b) == ["gz"]
     assert b["gz"]["sigma_ppm"] == pytest.approx(a["gz"]["sigma_ppm"], rel=1e-3)
     assert b["gz"]["estimate_ppm"] == pytest.approx(a["gz"]["estimate_ppm"], abs=1e-3 * 1e4)
+    assert (tmp_path / "nav" / "updates.png").is_file()  # the nav path draws the updates
+    assert not (trial_dir / "updates.png").exists()  # --no-figures
     ua = json.loads((trial_dir / "metrics.json").read_text())["updates"]
     ub = json.loads((tmp_path / "nav" / "metrics.json").read_text())["updates"]
     rows = list(csv.DictReader(open(trial_dir / "innovations.csv")))
