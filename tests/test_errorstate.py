@@ -552,3 +552,39 @@ def test_a_rejected_update_logs_no_change():
     out = _turning_run(gated)
     assert np.all(out.upd_nis < 0)
     assert not np.any(out.upd_change)
+
+
+def _error_matrix(c, first):
+    """Return E of the consider layout (ins.consider.N_CONSIDER) from ``c`` (19,).
+
+    Scale factors on the diagonal at ``first`` .. ``first + 2``, misalignments m_ij at
+    ``first + 3`` .. for the pairs (0,1), (0,2), (1,0), (1,2), (2,0), (2,1).
+    """
+    E = np.diag(c[first : first + 3])
+    for p, (i, j) in enumerate([(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)]):
+        E[i, j] = c[first + 3 + p]
+    return E
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_compensation_undoes_the_estimated_sensor_errors_to_first_order(seed):
+    # A sensor reading (I + E) u + b: the compensated rate and force are (I - E)(reading
+    # - b), within |E|^2 |u| of the true u, and exactly (I - E)(reading - b).
+    rng = np.random.default_rng(seed)
+    c = np.r_[0.0, rng.normal(0.0, 1e-2, 18)]
+    Eg, Ea = _error_matrix(c, 1), _error_matrix(c, 10)
+    bias = rng.normal(0.0, 0.05, 6)
+    omega = rng.normal(0.0, 0.5, 3)
+    w = np.empty(3)
+    es.compensate_rate((np.eye(3) + Eg) @ omega + bias[3:], bias, c, w)
+    np.testing.assert_allclose(w, (np.eye(3) - Eg) @ ((np.eye(3) + Eg) @ omega), rtol=1e-12)
+    assert np.linalg.norm(w - omega) <= 2 * np.linalg.norm(Eg, 2) ** 2 * np.linalg.norm(omega)
+    # The accelerometer: E acts on the dynamic force fd (gravity's rest reading excluded).
+    fd = rng.normal(0.0, 2.0, 3)
+    g_rest = np.array([0.0, 0.0, -9.8])
+    f = g_rest + (np.eye(3) + Ea) @ fd
+    out = f.copy()
+    es.compensate_force(f - g_rest, c, out)
+    bound = 2 * np.linalg.norm(Ea, 2) ** 2 * np.linalg.norm(fd)
+    assert np.linalg.norm(out - (g_rest + fd)) <= bound
+    np.testing.assert_allclose(out, f - Ea @ (f - g_rest), rtol=1e-12)
