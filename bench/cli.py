@@ -294,6 +294,10 @@ def _cmd_mc(args: argparse.Namespace) -> int:
             f"| {a} | {v['median_twodrms_m']:.3f} | {v['median_final_error_m']:.3f} | "
             f"{v.get('median_drift_pct', float('nan')):.3f} |"
         )
+    if any("updates" in v for v in summary["aids"].values()):
+        from bench.report import updates_table
+
+        lines += ["", "What each aid's updates did:", "", *updates_table(summary["aids"])]
     title = f"{scenario.name}, {scenario.sensor.profile} profile: medians over {len(seeds)} seeds"
     write_text(out / "summary.md", title + "\n\n" + "\n".join(lines) + "\n")
     if args.nees:

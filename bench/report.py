@@ -45,6 +45,30 @@ def _fmt(v: Any, digits: int = 3) -> str:
     return "-" if v is None else f"{v:.{digits}f}"
 
 
+def updates_table(aids: dict[str, Any]) -> list[str]:
+    """Markdown lines: per aid set and aid, what its updates did over the seeds.
+
+    ``aids`` is ``bench.montecarlo.summarise(...)["aids"]`` (its ``updates`` blocks).
+    """
+    lines = [
+        "Net heading change (mean and rms over the seeds), the median of its summed",
+        "magnitudes and of the summed horizontal position moves (metrics.json `updates`).",
+        "",
+        "| aid set | aid | net heading change, deg | summed \\|change\\|, deg "
+        "| position moves, m |",
+        "|---|---|---|---|---|",
+    ]
+    for a, v in aids.items():
+        for name, u in v.get("updates", {}).items():
+            lines.append(
+                f"| {a} | {name} | {u['heading_change_deg_mean']:+.2f} "
+                f"(rms {u['heading_change_deg_rms']:.2f}) | "
+                f"{_fmt(u['median_heading_change_abs_deg'], 1)} | "
+                f"{_fmt(u['median_position_change_m'], 1)} |"
+            )
+    return lines
+
+
 def make_report(out: Path, seeds: int = 10, consistency_seeds: int = 0) -> dict[str, Any]:
     """Run the Monte Carlo sets, write ``out/report.md`` and ``out/report.json``."""
     out = Path(out)
@@ -87,21 +111,8 @@ def make_report(out: Path, seeds: int = 10, consistency_seeds: int = 0) -> dict[
         "",
         "## What each aid's updates do to the heading (`triangle-3-stops`, `paper` profile)",
         "",
-        "Net heading change (mean and rms over the seeds), the median of its summed",
-        "magnitudes and of the summed horizontal position moves (metrics.json `updates`).",
-        "",
-        "| aid set | aid | net heading change, deg | summed \\|change\\|, deg "
-        "| position moves, m |",
-        "|---|---|---|---|---|",
+        *updates_table(tri["aids"]),
     ]
-    for a, v in tri["aids"].items():
-        for name, u in v.get("updates", {}).items():
-            lines.append(
-                f"| {a} | {name} | {u['heading_change_deg_mean']:+.2f} "
-                f"(rms {u['heading_change_deg_rms']:.2f}) | "
-                f"{_fmt(u['median_heading_change_abs_deg'], 1)} | "
-                f"{_fmt(u['median_position_change_m'], 1)} |"
-            )
     grades: dict[str, Any] = {}
     for prof in PROFILES:
         grades[prof] = (

@@ -379,7 +379,11 @@ def test_mc_writes_a_summary_and_resumes(tmp_path):
     stamp = seed_file.stat().st_mtime_ns
     assert main(args) == 0  # resumes: the finished seeds are not run again
     assert seed_file.stat().st_mtime_ns == stamp
-    assert (tmp_path / "summary.md").read_text().count("| zupt") == 2
+    text = (tmp_path / "summary.md").read_text()
+    assert text.count("| zupt | ") == 1 + 2 and text.count("| zupt+nhc | ") == 1 + 3
+    upd = summary["aids"]["zupt+nhc"]["updates"]
+    assert upd["nhc"]["median_heading_change_abs_deg"] > 0.0  # the NHC turns the heading
+    assert summary["aids"]["zupt"]["updates"]["velocity"]["heading_change_deg_rms"] == 0.0
     # A seed stored by other code or another scenario is run again, not reused.
     r = json.loads(seed_file.read_text())
     r["fingerprint"] = "stale"
