@@ -29,14 +29,14 @@ def heading_error(solution: Any, t_ref: ArrayLike, yaw_ref: ArrayLike) -> np.nda
 
 
 def plot_updates(
-    path: str | Path, log: Any, heading_error: tuple[ArrayLike, ArrayLike] | None = None
+    path: str | Path, log: Any, yaw_error: tuple[ArrayLike, ArrayLike] | None = None
 ) -> Path:
     """Save a PNG of the summed heading and position changes per aid type, atomically.
 
-    ``log`` an :class:`ins.aids.InnovationLog`; ``heading_error`` optional ``(t, err)``,
-    the solution's heading minus the truth's (rad), drawn beside the changes: an aid whose
-    summed change follows the error's negative is correcting it; one that runs away from it
-    is pushing the heading.
+    ``log`` an :class:`ins.aids.InnovationLog`; ``yaw_error`` optional ``(t, err)``, the
+    solution's heading minus the truth's (rad, :func:`heading_error`), drawn beside the
+    changes: an aid whose summed change follows the error's negative is correcting it; one
+    that runs away from it is pushing the heading.
     """
     import matplotlib
 
@@ -55,8 +55,8 @@ def plot_updates(
         label = f"{LABELS.get(name, name)} ({k.sum()} updates)"
         ax_h.step(t, yaw, where="post", lw=1.1, label=label)
         ax_p.step(t, moved, where="post", lw=1.1, label=label)
-    if heading_error is not None:
-        te, err = (np.asarray(a, float) for a in heading_error)
+    if yaw_error is not None:
+        te, err = (np.asarray(a, float) for a in yaw_error)
         ax_h.plot(te, np.degrees(err), "k--", lw=0.9, label="heading error (estimate - truth)")
     ax_h.set_ylabel("summed heading change, deg")
     ax_h.set_title("What each aid's updates did to the solution")
