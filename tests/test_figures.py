@@ -50,3 +50,17 @@ def test_plot_updates_draws_each_aid_and_the_heading_error(tmp_path):
                         np.ones(u), change)  # fmt: skip
     path = plot_updates(tmp_path / "updates.png", log, (np.arange(u) * 0.5, np.zeros(u)))
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+
+
+def test_heading_error_wraps_across_north_south():
+    from types import SimpleNamespace
+
+    from bench.plot_updates import heading_error
+    from ins.attitude import quat_from_rotvec
+
+    yaw = np.radians([179.0, -179.0, 10.0])
+    sol = SimpleNamespace(t=np.array([0.0, 1.0, 2.0]),
+                          q_nb=quat_from_rotvec(np.outer(yaw, [0.0, 0.0, 1.0])))  # fmt: skip
+    # headings either side of +-180 deg compare across the wrap, not the long way round
+    err = heading_error(sol, [0.0, 1.0, 2.0], np.radians([-179.0, 179.0, 8.0]))
+    np.testing.assert_allclose(np.degrees(err), [-2.0, 2.0, 2.0], atol=1e-9)
