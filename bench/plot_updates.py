@@ -29,14 +29,18 @@ def heading_error(solution: Any, t_ref: ArrayLike, yaw_ref: ArrayLike) -> np.nda
 
 
 def plot_updates(
-    path: str | Path, log: Any, yaw_error: tuple[ArrayLike, ArrayLike] | None = None
+    path: str | Path,
+    log: Any,
+    yaw_error: tuple[ArrayLike, ArrayLike] | None = None,
+    yaw_sigma: tuple[ArrayLike, ArrayLike] | None = None,
 ) -> Path:
     """Save a PNG of the summed heading and position changes per aid type, atomically.
 
     ``log`` an :class:`ins.aids.InnovationLog`; ``yaw_error`` optional ``(t, err)``, the
     solution's heading minus the truth's (rad, :func:`heading_error`), drawn beside the
     changes: an aid whose summed change follows the error's negative is correcting it; one
-    that runs away from it is pushing the heading.
+    that runs away from it is pushing the heading. ``yaw_sigma`` optional ``(t, sigma)``,
+    the filter's heading 1-sigma (rad), shaded about zero.
     """
     import matplotlib
 
@@ -55,6 +59,10 @@ def plot_updates(
         label = f"{LABELS.get(name, name)} ({k.sum()} updates)"
         ax_h.step(t, yaw, where="post", lw=1.1, label=label)
         ax_p.step(t, moved, where="post", lw=1.1, label=label)
+    if yaw_sigma is not None:
+        ts, sig = (np.asarray(a, float) for a in yaw_sigma)
+        ax_h.fill_between(ts, -np.degrees(sig), np.degrees(sig), color="0.85", lw=0,
+                          label="filter's heading 1-sigma", zorder=0)  # fmt: skip
     if yaw_error is not None:
         te, err = (np.asarray(a, float) for a in yaw_error)
         ax_h.plot(te, np.degrees(err), "k--", lw=0.9, label="heading error (estimate - truth)")

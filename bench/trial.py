@@ -254,14 +254,15 @@ def run_trial(
 def _plot_updates(path: Path, run: Any, t_ref: Any = None, yaw_ref: Any = None) -> Path:
     """Write updates.png: each aid's summed heading and position changes.
 
-    With a reference heading (the truth: ``t_ref``, ``yaw_ref`` rad), the solution's
-    heading error beside them.
+    The filter's heading 1-sigma shaded; with a reference heading (the truth: ``t_ref``,
+    ``yaw_ref`` rad), the solution's heading error beside them.
     """
     from bench.plot_updates import heading_error, plot_updates
+    from ins.errorstate import PSI
 
-    sol = run.solution
+    sol, res = run.solution, run.extras["result"]
     err = None if t_ref is None else (sol.t, heading_error(sol, t_ref, yaw_ref))
-    return plot_updates(path, run.extras["result"].innovations, err)
+    return plot_updates(path, res.innovations, err, (sol.t, res.sigma[:, PSI + 2]))
 
 
 def truth_track(truth: Any) -> dict[str, Any]:

@@ -48,7 +48,8 @@ def test_plot_updates_draws_each_aid_and_the_heading_error(tmp_path):
     kinds = np.r_[np.zeros(20, np.int64), np.full(20, 2)]  # velocity, nhc
     log = InnovationLog(np.arange(u) * 0.5, kinds, np.zeros((u, 3)), np.ones((u, 3)),
                         np.ones(u), change)  # fmt: skip
-    path = plot_updates(tmp_path / "updates.png", log, (np.arange(u) * 0.5, np.zeros(u)))
+    t = np.arange(u) * 0.5
+    path = plot_updates(tmp_path / "updates.png", log, (t, np.zeros(u)), (t, np.full(u, 0.01)))
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
 
 
