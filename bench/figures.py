@@ -9,6 +9,9 @@
 ``allan_hg4930.png``   the same for the tactical-grade profile
 ``prefilter_fig4.png`` the yaw gyro before and after the pre-filter, with the
                        integrated angle of every corner (the paper's Fig. 4)
+``updates.png``        what each aid's updates did to the heading and the position on
+                       ``triangle-3-stops`` with ``zupt+nhc+odo``, beside the heading
+                       error and the filter's heading 1-sigma
 =====================  ===========================================================
 """
 
@@ -56,6 +59,15 @@ def make_figures(out: Path, seed: int = 1, allan_s: float = 3600.0) -> dict[str,
             out / "imu_raw.png",
             r.samples,
             title="triangle-3, paper profile: raw 20 Hz samples (cf. Fig. 3)",
+        )
+    )
+    stops = trial.run_trial(
+        load_scenario("triangle-3-stops", ["nav.aids=zupt+nhc+odo"]), seed, None,
+        figures=False, progress=lambda f: None,
+    )  # fmt: skip
+    paths["updates"] = str(
+        trial.write_updates_figure(
+            out / "updates.png", stops.nav, stops.truth.t, stops.truth.rpy[:, 2]
         )
     )
     for name in ("paper", "hg4930"):

@@ -246,12 +246,12 @@ def run_trial(
             paths["imu_raw"] = str(plot_raw_imu(out / "imu_raw.png", samples))
             if "result" in run.extras:
                 paths["updates"] = str(
-                    _plot_updates(out / "updates.png", run, truth.t, truth.rpy[:, 2])
+                    write_updates_figure(out / "updates.png", run, truth.t, truth.rpy[:, 2])
                 )
     return TrialResult(metrics, paths, bench.truth, bench.samples, run)
 
 
-def _plot_updates(path: Path, run: Any, t_ref: Any = None, yaw_ref: Any = None) -> Path:
+def write_updates_figure(path: Path, run: Any, t_ref: Any = None, yaw_ref: Any = None) -> Path:
     """Write updates.png: each aid's summed heading and position changes.
 
     The filter's heading 1-sigma shaded; with a reference heading (the truth: ``t_ref``,
@@ -506,7 +506,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         write_json(out / "metrics.json", metrics)
     if "result" in run.extras:
         ref = (None, None) if truth is None else (truth.t, truth.rpy[:, 2])
-        _plot_updates(out / "updates.png", run, *ref)
+        write_updates_figure(out / "updates.png", run, *ref)
     return metrics
 
 

@@ -32,7 +32,7 @@ def test_figures_command_writes_every_png(tmp_path):
     from bench.cli import main
 
     assert main(["figures", "--out", str(tmp_path), "--allan-s", "120"]) == 0
-    for name in ("track", "imu_raw", "allan_paper", "allan_hg4930", "prefilter_fig4"):
+    for name in ("track", "imu_raw", "allan_paper", "allan_hg4930", "prefilter_fig4", "updates"):
         png = tmp_path / f"{name}.png"
         assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
 
