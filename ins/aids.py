@@ -284,13 +284,19 @@ def build_schedule(
     return s, still
 
 
-#: innovations.csv's columns of :attr:`InnovationLog.change`: the attitude's rotation in
-#: deg, the gyro bias in deg/h (as nav_sigma.csv), the rest in SI units
-CHANGE_CSV_LABELS = tuple(
-    lab.replace("_rad_s", "_deg_h").replace("_rad", "_deg") for lab in es.CHANGE_LABELS
-)
-CHANGE_CSV_SCALE = np.r_[np.ones(6), np.full(3, np.degrees(1.0)), np.ones(3),
-                         np.full(3, np.degrees(1.0) * 3600.0)]  # fmt: skip
+#: A 15-state vector at the CSV edge (nav_sigma.csv, innovations.csv): the attitude in deg,
+#: the gyro bias in deg/h, the rest in SI units; :func:`csv_label` renames its columns.
+CSV_STATE_SCALE = np.r_[np.ones(6), np.full(3, np.degrees(1.0)), np.ones(3),
+                        np.full(3, np.degrees(1.0) * 3600.0)]  # fmt: skip
+
+
+def csv_label(label: str) -> str:
+    """Return a state column label (SI, rad) as the CSV edge names it (deg, deg/h)."""
+    return label.replace("_rad_s", "_deg_h").replace("_rad", "_deg")
+
+
+#: innovations.csv's columns of :attr:`InnovationLog.change`
+CHANGE_CSV_LABELS = tuple(csv_label(lab) for lab in es.CHANGE_LABELS)
 
 
 @dataclass(frozen=True)
@@ -368,7 +374,7 @@ class InnovationLog:
                     *CHANGE_CSV_LABELS,
                 ]
             )
-            change = self.change * CHANGE_CSV_SCALE
+            change = self.change * CSV_STATE_SCALE
             for i in range(self.t.size):
                 dim = int(np.sum(np.isfinite(self.y[i])))
                 w.writerow(
@@ -422,14 +428,8 @@ class NavResult:
 
     def write_nav_sigma_csv(self, path) -> None:
         """Write nav_sigma.csv: ``t_s``, 1-sigma of every state (angles deg, gyro bias deg/h)."""
-        scale = np.ones(15)
-        scale[6:9] = np.degrees(1.0)
-        scale[12:15] = np.degrees(1.0) * 3600.0
-        labels = [
-            "sigma_" + lab.replace("_rad_s", "_deg_h").replace("_rad", "_deg")
-            for lab in es.STATE_LABELS
-        ]
-        data = self.sigma * scale
+        labels = ["sigma_" + csv_label(lab) for lab in es.STATE_LABELS]
+        data = self.sigma * CSV_STATE_SCALE
 
         def write(fh):
             w = csv.writer(fh)
