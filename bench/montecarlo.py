@@ -143,14 +143,11 @@ def run_seed(args: tuple[Any, int, Sequence[str], bool]) -> dict[str, Any]:
             series = nees_series(bench, run, stride=2)
             entry["nees"] = {k: v.tolist() for k, v in series.items()}
             inn = run.extras["result"].innovations
-            from ins.measurements import TYPE_NAMES
-
             entry["nis"] = {
-                name: {"t": inn.t[inn.type == c].tolist(), "nis": inn.nis[inn.type == c].tolist(),
-                       "dim": int(np.sum(np.isfinite(inn.y[np.flatnonzero(inn.type == c)[0]])))}
-                for c, name in enumerate(TYPE_NAMES)
-                if np.any(inn.type == c)
-            }
+                name: {"t": inn.of(name).t.tolist(), "nis": inn.of(name).nis.tolist(),
+                       "dim": u["dim"]}
+                for name, u in inn.summary().items()
+            }  # fmt: skip
         out["aids"][aids] = entry
     return out
 

@@ -10,7 +10,6 @@ from numpy.typing import ArrayLike
 
 from ins import errorstate as es
 from ins.atomic import atomic_write
-from ins.measurements import TYPE_NAMES
 
 #: labels of the measurement types in the legend (ins.measurements.TYPE_NAMES)
 LABELS = {"velocity": "ZUPT", "zaru": "ZARU", "nhc": "NHC", "odometer": "odometer",
@@ -49,16 +48,13 @@ def plot_updates(
 
     fig = Figure(figsize=(9.0, 6.5), dpi=110)
     ax_h, ax_p = fig.subplots(2, 1, sharex=True)
-    for code, name in enumerate(TYPE_NAMES):
-        k = log.type == code
-        if not k.any():
-            continue
-        t = log.t[k]
-        yaw = np.degrees(np.cumsum(log.change[k, es.PSI + 2]))
-        moved = np.cumsum(np.hypot(log.change[k, 0], log.change[k, 1]))
-        label = f"{LABELS.get(name, name)} ({k.sum()} updates)"
-        ax_h.step(t, yaw, where="post", lw=1.1, label=label)
-        ax_p.step(t, moved, where="post", lw=1.1, label=label)
+    for name, u in log.summary().items():
+        part = log.of(name)
+        yaw = np.degrees(np.cumsum(part.change[:, es.PSI + 2]))
+        moved = np.cumsum(np.hypot(part.change[:, 0], part.change[:, 1]))
+        label = f"{LABELS.get(name, name)} ({u['count']} updates)"
+        ax_h.step(part.t, yaw, where="post", lw=1.1, label=label)
+        ax_p.step(part.t, moved, where="post", lw=1.1, label=label)
     if yaw_sigma is not None:
         ts, sig = (np.asarray(a, float) for a in yaw_sigma)
         ax_h.fill_between(ts, -np.degrees(sig), np.degrees(sig), color="0.85", lw=0,
