@@ -544,12 +544,11 @@ def test_the_logged_change_is_what_the_update_did_to_the_estimate(name, k):
 
 
 def test_a_rejected_update_logs_no_change():
-    def gated(n):
-        s = _every_update(n)
-        return es.Schedule(**{**{k: getattr(s, k) for k in (*s._PER_SAMPLE, *s._CONSTANT)},
-                              "n": n, "gate": (np.inf, 1e-6, 1e-6, 1e-6)})  # fmt: skip
+    import dataclasses
 
-    out = _turning_run(gated)
+    out = _turning_run(
+        lambda n: dataclasses.replace(_every_update(n), gate=(np.inf, 1e-6, 1e-6, 1e-6))
+    )
     assert np.all(out.upd_nis < 0)
     assert not np.any(out.upd_change)
 
