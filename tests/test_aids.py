@@ -535,11 +535,16 @@ def _corner_profile(t):
     return u, du, -kappa * u
 
 
-def _corner_runs(body_aids=True, estimate=(), seeds=range(12)):
+def _corner_runs(body_aids=True, estimate=(), seeds=range(12), lever_rate="true", noisy=True):
     """Seeded runs of the corner-stop drive; ``body_aids=False``: ZUPT and ZARU only.
 
     ``estimate``: consider indices the filter estimates (ErrorStateFilter); each run is
     ``(out, err)``, with ``estimate`` also the true gyro scale errors (3,).
+    ``lever_rate``: the rate in the NHC truth's lever term ``omega x l``: ``"true"`` the true
+    rate at the stamp (what a car does), ``"filter"`` the filter's own prediction of it from
+    the interval means, ``1.5 w_k - 0.5 w_(k-1)`` (then the NHC is model-matched too).
+    ``noisy=False``: no sensor, measurement or initial errors and no scale errors (the
+    filter's model is unchanged).
     """
     n = int(_corner_segments()[1] / DT)
     t = np.arange(1, n + 1) * DT
@@ -555,13 +560,20 @@ def _corner_runs(body_aids=True, estimate=(), seeds=range(12)):
     for seed in seeds:
         rng = np.random.default_rng(100 + seed)
         P0 = SIG0.covariance(YAW0)
-        b_a = rng.normal(0, np.sqrt(np.diag(P0)[9:12]))
-        b_g = rng.normal(0, np.sqrt(np.diag(P0)[12:15]))
-        scale = 1.0 + rng.normal(0, CORNER_SF, 3)
-        gyro = gyro_true * scale + b_g + rng.normal(0, 1, (n, 3)) * np.sqrt(noise.q_g / DT)
-        accel = accel_true + b_a + rng.normal(0, 1, (n, 3)) * np.sqrt(noise.q_a / DT)
-        meas = _measurements(truth, gyro_true, still, rng, sig, _corner_profile, CORNER_LEVER)
-        dx0 = np.r_[rng.multivariate_normal(np.zeros(9), P0[:9, :9]), np.zeros(6)]
+        k = 1.0 if noisy else 0.0
+        b_a = k * rng.normal(0, np.sqrt(np.diag(P0)[9:12]))
+        b_g = k * rng.normal(0, np.sqrt(np.diag(P0)[12:15]))
+        scale = 1.0 + k * rng.normal(0, CORNER_SF, 3)
+        gyro = gyro_true * scale + b_g + k * rng.normal(0, 1, (n, 3)) * np.sqrt(noise.q_g / DT)
+        accel = accel_true + b_a + k * rng.normal(0, 1, (n, 3)) * np.sqrt(noise.q_a / DT)
+        msig = sig if noisy else {key: 0.0 * v for key, v in sig.items()}
+        if lever_rate == "true":
+            meas = _measurements(truth, gyro_true, still, rng, msig, _corner_profile, CORNER_LEVER)
+        else:
+            meas = _measurements(truth, gyro_true, still, rng, msig, _corner_profile)
+            w_end = np.vstack([gyro_true[:1], 1.5 * gyro_true[1:] - 0.5 * gyro_true[:-1]])
+            meas["nhc"] = meas["nhc"] + np.cross(w_end, CORNER_LEVER)[:, 1:]
+        dx0 = k * np.r_[rng.multivariate_normal(np.zeros(9), P0[:9, :9]), np.zeros(6)]
         x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
         sch = _schedule(still, meas, n, sig)
         sch.gnss_flag[:] = False
@@ -655,17 +667,51 @@ def test_an_estimated_gyro_z_scale_factor_is_learnt_in_the_corners(body_aids):
     assert frac >= 0.9, (frac, mean)
 
 
+def _gz_z(runs):
+    """The estimated gyro z scale factor's error over its sigma, per run."""
+    return np.array([(out.c_hat[3] - s[2]) / out.c_sigma[3] for out, _, s in runs])
+
+
 @pytest.mark.xfail(strict=True, reason="a tight NHC biases the estimated scale factor (test)")
 def test_the_nhc_leaves_the_estimated_gyro_z_scale_factor_unbiased():
     # 48 seeds of the corner-stop drive with the NHC and the odometer: the estimate's error
     # over its sigma should average zero (within 3 standard errors, 0.43). Measured: +0.63
-    # (rms 1.32); with the stops alone +0.35 (rms 1.14). With a 1 % accelerometer scale
-    # factor in the filter's model as well (none in the data; an experiment outside the
-    # suite, 48 seeds): +1.45 with the NHC and the odometer, +0.70 with the NHC alone,
-    # +0.31 with the odometer alone, +0.50 with the NHC's sigma at 0.02 instead of 0.003
-    # m/s, +1.17 with the NHC at the IMU (no lever arm): it comes with the NHC. Not found
-    # yet; this is why the bench does not estimate scale factors by default (README,
-    # "Estimated scale factors").
-    runs = _corner_runs(True, estimate=(3,), seeds=range(48))
-    z = np.array([(out.c_hat[3] - s[2]) / out.c_sigma[3] for out, _, s in runs])
+    # (rms 1.32); with the stops alone +0.35 (rms 1.14). About half of it is the lever
+    # term's rate: this NHC truth carries the true rate at the stamp, which the filter
+    # predicts from the interval means (next two tests). With the NHC truth built from the
+    # filter's own rate model: +0.30 (NHC and odometer, rms 1.20) and +0.18 (NHC alone).
+    # With a 1 % accelerometer scale factor in the filter's model as well (none in the data;
+    # an experiment outside the suite, 48 seeds): +1.36, and with the matched lever rate
+    # +0.94 with the NHC and the odometer, +0.24 with the NHC alone: the odometer then biases
+    # it, by the noise (noise-free, it stays at zero). This is why the bench does not
+    # estimate scale factors by default (README, "Estimated scale factors").
+    z = _gz_z(_corner_runs(True, estimate=(3,), seeds=range(48)))
+    assert abs(z.mean()) < 3.0 / np.sqrt(z.size), (z.mean(), np.sqrt(np.mean(z**2)))
+
+
+def test_a_lever_rate_residual_far_below_the_nhc_sigma_moves_the_estimated_scale_factor():
+    # Noise-free samples of the corner-stop drive, no scale errors, the true initial state.
+    # With the NHC truth from the filter's own lever-rate model the innovations are zero
+    # and the gz estimate stays at zero. With the true rate at the stamp the extrapolation
+    # 1.5 w_k - 0.5 w_(k-1) misses it by about -w'' dt^2 / 3, and at the 1 m lever arm that
+    # leaves lateral innovations of 0.05 mm/s rms, 1/60 of the NHC sigma (3 mm/s); yet they
+    # move the estimate by +0.11 %, a third of its sigma (0.34 %; measured). The NHC reads a
+    # turn-shaped lateral residual as a scale-factor error: on the bench the analog chain
+    # leaves about 1 mm/s of one (README, "Ordering, zupt against zupt+nhc").
+    (matched, _, s0), = _corner_runs(True, (3,), [0], lever_rate="filter", noisy=False)
+    (true_rate, _, _), = _corner_runs(True, (3,), [0], lever_rate="true", noisy=False)
+    assert not np.any(s0)
+    assert abs(matched.c_hat[3]) < 1e-7, matched.c_hat[3]  # against 1.1e-3 below
+    nhc = matched.upd_type == 2
+    assert nhc.sum() > 1000 and np.nanmax(np.abs(matched.upd_y[nhc])) < 1e-6
+    nhc = true_rate.upd_type == 2
+    lateral_rms = np.sqrt(np.mean(true_rate.upd_y[nhc, 0] ** 2))
+    assert lateral_rms < 0.05 * 0.003, lateral_rms
+    assert true_rate.c_hat[3] / true_rate.c_sigma[3] > 0.2, true_rate.c_hat[3]
+
+
+def test_with_the_filters_lever_rate_the_nhc_leaves_the_gz_estimate_unbiased():
+    # The xfail above with the NHC truth's lever term from the filter's own rate model:
+    # measured +0.30 (rms 1.20) with the NHC and the odometer, inside 3 standard errors.
+    z = _gz_z(_corner_runs(True, estimate=(3,), seeds=range(48), lever_rate="filter"))
     assert abs(z.mean()) < 3.0 / np.sqrt(z.size), (z.mean(), np.sqrt(np.mean(z**2)))
