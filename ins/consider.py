@@ -70,7 +70,9 @@ def consider_propagate(P, Phi, pxc, Pcc, C, w, fd, dt, pattern, A):
 
     ``d psi/dt = -C dw`` with ``dw_i = s_i w_i + m_ij w_j`` (gyro scale factor and
     misalignment on the compensated rate ``w`` (3,)), ``d dv/dt = C df`` likewise on the
-    dynamic specific force ``fd`` (3,): ``G = d x / d c`` over the step (15, nc) is
+    dynamic specific force ``fd`` (3,) (the filter passes those of two samples back, whose
+    noise is not in the coming innovations: ins.errorstate, "Consider propagation"):
+    ``G = d x / d c`` over the step (15, nc) is
     non-zero in the psi and dv rows. ``pxc <- Phi pxc + G Pcc`` and
     ``P += (Phi pxc) G^T + G (Phi pxc)^T + G Pcc G^T``; ``Pcc`` (nc, nc), constant
     parameters, is unchanged. ``A`` (15, nc) is scratch.

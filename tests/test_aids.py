@@ -672,19 +672,18 @@ def _gz_z(runs):
     return np.array([(out.c_hat[3] - s[2]) / out.c_sigma[3] for out, _, s in runs])
 
 
-@pytest.mark.xfail(strict=True, reason="a tight NHC biases the estimated scale factor (test)")
 def test_the_nhc_leaves_the_estimated_gyro_z_scale_factor_unbiased():
     # 48 seeds of the corner-stop drive with the NHC and the odometer: the estimate's error
-    # over its sigma should average zero (within 3 standard errors, 0.43). Measured: +0.63
-    # (rms 1.32); with the stops alone +0.35 (rms 1.14). About half of it is the lever
-    # term's rate: this NHC truth carries the true rate at the stamp, which the filter
-    # predicts from the interval means (next two tests). With the NHC truth built from the
-    # filter's own rate model: +0.30 (NHC and odometer, rms 1.20) and +0.18 (NHC alone).
-    # With a 1 % accelerometer scale factor in the filter's model as well (none in the data;
-    # an experiment outside the suite, 48 seeds): +1.36, and with the matched lever rate
-    # +0.94 with the NHC and the odometer, +0.24 with the NHC alone: the odometer then biases
-    # it, by the noise (noise-free, it stays at zero). This is why the bench does not
-    # estimate scale factors by default (README, "Estimated scale factors").
+    # over its sigma should average zero (within 3 standard errors, 0.43). Measured: +0.25
+    # (rms 1.18); with the stops alone +0.35 (rms 1.14). With the consider propagation
+    # built from the step's own rate and force it was +0.63, a strict xfail until then
+    # (ins.errorstate, "Consider propagation"). What is left is mostly the lever term's
+    # rate: this NHC truth carries the true rate at the stamp, which the filter predicts
+    # from the interval means (next two tests); with the NHC truth from the filter's own rate
+    # model it is -0.02. With a 1 % accelerometer scale factor in the filter's model as well
+    # (none in the data; an experiment outside the suite, 48 seeds): +0.62, and +0.21 with
+    # the matched lever rate. This is why the bench does not estimate scale factors by
+    # default (README, "Estimated scale factors").
     z = _gz_z(_corner_runs(True, estimate=(3,), seeds=range(48)))
     assert abs(z.mean()) < 3.0 / np.sqrt(z.size), (z.mean(), np.sqrt(np.mean(z**2)))
 
@@ -695,13 +694,13 @@ def test_a_lever_rate_residual_far_below_the_nhc_sigma_moves_the_estimated_scale
     # and the gz estimate stays at zero. With the true rate at the stamp the extrapolation
     # 1.5 w_k - 0.5 w_(k-1) misses it by about -w'' dt^2 / 3, and at the 1 m lever arm that
     # leaves lateral innovations of 0.05 mm/s rms, 1/60 of the NHC sigma (3 mm/s); yet they
-    # move the estimate by +0.11 %, a third of its sigma (0.34 %; measured). The NHC reads a
+    # move the estimate by +0.10 %, over a quarter of its sigma (0.36 %; measured). The NHC reads a
     # turn-shaped lateral residual as a scale-factor error: on the bench the analog chain
     # leaves about 1 mm/s of one (README, "Ordering, zupt against zupt+nhc").
     (matched, _, s0), = _corner_runs(True, (3,), [0], lever_rate="filter", noisy=False)
     (true_rate, _, _), = _corner_runs(True, (3,), [0], lever_rate="true", noisy=False)
     assert not np.any(s0)
-    assert abs(matched.c_hat[3]) < 1e-7, matched.c_hat[3]  # against 1.1e-3 below
+    assert abs(matched.c_hat[3]) < 1e-7, matched.c_hat[3]  # against 1.0e-3 below
     nhc = matched.upd_type == 2
     assert nhc.sum() > 1000 and np.nanmax(np.abs(matched.upd_y[nhc])) < 1e-6
     nhc = true_rate.upd_type == 2
@@ -711,7 +710,9 @@ def test_a_lever_rate_residual_far_below_the_nhc_sigma_moves_the_estimated_scale
 
 
 def test_with_the_filters_lever_rate_the_nhc_leaves_the_gz_estimate_unbiased():
-    # The xfail above with the NHC truth's lever term from the filter's own rate model:
-    # measured +0.30 (rms 1.20) with the NHC and the odometer, inside 3 standard errors.
+    # The test above with the NHC truth's lever term from the filter's own rate model, so
+    # that the drive matches the model: measured -0.02 (rms 1.16) with the NHC and the
+    # odometer, -0.19 with the NHC alone. With the consider propagation built from the
+    # step's own rate and force: +0.30; from the previous sample's: -0.23.
     z = _gz_z(_corner_runs(True, estimate=(3,), seeds=range(48), lever_rate="filter"))
     assert abs(z.mean()) < 3.0 / np.sqrt(z.size), (z.mean(), np.sqrt(np.mean(z**2)))
