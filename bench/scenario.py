@@ -175,15 +175,29 @@ class NavConfig:
         "IMU scale factors the filter estimates instead of only considering them: none or a "
         "'+'-list of gx, gy, gz, ax, ay, az",
     )
+    estimate_aid_params: str = param(
+        "none",
+        "aid-model parameters the filter estimates (the car's calibration, off: exact): none "
+        "or a '+'-list of nhc_x, nhc_slip, odo_y, odo_turn",
+    )
 
     def validate(self) -> None:
-        """Check the aid set and the estimated scale factors."""
-        from ins.aids import AIDS, SCALE_FACTORS, parse_aids, parse_scale_factors
+        """Check the aid set, the estimated scale factors and aid-model parameters."""
+        from ins.aids import (
+            AID_PARAMS,
+            AIDS,
+            SCALE_FACTORS,
+            parse_aid_params,
+            parse_aids,
+            parse_scale_factors,
+        )
 
         for key, parse, expected in (
             ("aids", parse_aids, f"none or a '+'-list of {', '.join(AIDS)}"),
             ("estimate_scale_factors", parse_scale_factors,
              f"none or a '+'-list of distinct {', '.join(SCALE_FACTORS)}"),
+            ("estimate_aid_params", parse_aid_params,
+             f"none or a '+'-list of distinct {', '.join(AID_PARAMS)}"),
         ):  # fmt: skip
             try:
                 parse(getattr(self, key))

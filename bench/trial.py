@@ -183,7 +183,8 @@ def _filter_metrics(extras: dict[str, Any]) -> dict[str, Any]:
     heading and the position; ``ins.aids.InnovationLog.summary``) and, when it estimates
     any, ``estimated_scale_factors``.
     """
-    return {k: extras[k] for k in ("updates", "estimated_scale_factors") if k in extras}
+    keys = ("updates", "estimated_scale_factors", "estimated_aid_params")
+    return {k: extras[k] for k in keys if k in extras}
 
 
 def score_run(bench: BenchRun, run: Any, aids: str) -> dict[str, Any]:
@@ -340,6 +341,7 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
             nhc_slip_s=-0.011,
             odo_slip_s=0.0018,
             estimate_scale_factors=scenario.nav.estimate_scale_factors,
+            estimate_aid_params=scenario.nav.estimate_aid_params,
         )
     }
     from bench import gnss
@@ -388,14 +390,15 @@ def _delay_arg(text: str) -> list[float]:
 #: factors, so that the log is re-navigated as the trial navigated it)
 VEHICLE_KEYS = (
     "zupt_sigma_m_s", "nhc_sigma_m_s", "nhc_sigma_per_speed", "nhc_interval_s", "nhc_slip_s",
-    "odo_slip_s", "estimate_scale_factors",
+    "odo_slip_s", "estimate_scale_factors", "estimate_aid_params", "nhc_param_sigma",
+    "odo_param_sigma",
 )  # fmt: skip
 
 
 def _vehicle_value(v: Any) -> Any:
     """Return an AidConfig value from imu.json's "vehicle" block.
 
-    A list becomes a tuple of floats, a string stays (``estimate_scale_factors``), anything
+    A list becomes a tuple of floats, a string stays (``estimate_*``), anything
     else becomes a float.
     """
     if isinstance(v, list):

@@ -67,18 +67,32 @@ def parse_aids(text: str) -> frozenset[str]:
 SCALE_FACTORS = {"gx": 1, "gy": 2, "gz": 3, "ax": 10, "ay": 11, "az": 12}
 
 
-def parse_scale_factors(text: str) -> list[int]:
-    """Consider indices of ``none`` or a '+'-list of :data:`SCALE_FACTORS` names."""
+#: aid-model parameter names of :func:`parse_aid_params` and their consider indices: the
+#: NHC point's forward position and slip coefficient, the odometer point's lateral position
+#: and turn coefficient (ins.consider.NHC_POINT, NHC_SLIP, ODO_POINT, ODO_TURN)
+AID_PARAMS = {"nhc_x": 19, "nhc_slip": 20, "odo_y": 21, "odo_turn": 22}
+
+
+def _parse_names(text: str, key: str, table: dict[str, int]) -> list[int]:
     names = [p.strip().lower() for p in str(text).split("+")]
     if names == ["none"]:
         return []
-    unknown = [p for p in names if p not in SCALE_FACTORS]
+    unknown = [p for p in names if p not in table]
     if unknown or len(set(names)) != len(names):
         raise ValueError(
-            f"estimate_scale_factors = {text!r}: expected none or a '+'-list of distinct "
-            f"{', '.join(SCALE_FACTORS)}"
+            f"{key} = {text!r}: expected none or a '+'-list of distinct {', '.join(table)}"
         )
-    return [SCALE_FACTORS[p] for p in names]
+    return [table[p] for p in names]
+
+
+def parse_scale_factors(text: str) -> list[int]:
+    """Consider indices of ``none`` or a '+'-list of :data:`SCALE_FACTORS` names."""
+    return _parse_names(text, "estimate_scale_factors", SCALE_FACTORS)
+
+
+def parse_aid_params(text: str) -> list[int]:
+    """Consider indices of ``none`` or a '+'-list of :data:`AID_PARAMS` names."""
+    return _parse_names(text, "estimate_aid_params", AID_PARAMS)
 
 
 @dataclass(frozen=True)
@@ -128,6 +142,16 @@ class AidConfig:
     #: (:func:`parse_scale_factors`: ``none`` or e.g. ``gz+ax+ay``, the ones a car's turns
     #: and stops observe; ins.consider)
     estimate_scale_factors: str = "none"
+    #: aid-model parameters the filter estimates (:func:`parse_aid_params`: ``none`` or e.g.
+    #: ``nhc_x+nhc_slip``): the effective NHC point is no fixed mark on the car, and a
+    #: turn-shaped error of its lateral velocity, read through the gyro z scale factor, is a
+    #: heading error (ins.consider, "Aid-model parameters"). One not estimated is taken as
+    #: exact. Their priors, 1 sigma: the NHC point's forward position (m) and slip
+    #: coefficient (s, on ``nhc_slip_s``), the odometer point's lateral position (m) and its
+    #: turn coefficient (s: it reads ``v_x + c omega_z v_x``).
+    estimate_aid_params: str = "none"
+    nhc_param_sigma: tuple[float, float] = (0.03, 0.005)
+    odo_param_sigma: tuple[float, float] = (0.003, 0.01)
 
 
 @dataclass(frozen=True)
@@ -281,7 +305,27 @@ def build_schedule(
         s.mark_lever = np.asarray(mark.lever_b, float)
     if config.gate_p > 0:
         s.gate = np.r_[np.inf, chi2.isf(config.gate_p, [1, 2, 3])]
+    _aid_param_priors(s, config)
     return s, still
+
+
+def _aid_param_priors(s: Schedule, config: AidConfig) -> None:
+    """Set the schedule's priors of the estimated aid-model parameters (others stay 0)."""
+    est = set(parse_aid_params(config.estimate_aid_params))
+    for key, sig, (a, b) in (
+        ("nhc_param_sigma", config.nhc_param_sigma, (AID_PARAMS["nhc_x"], AID_PARAMS["nhc_slip"])),
+        ("odo_param_sigma", config.odo_param_sigma, (AID_PARAMS["odo_y"], AID_PARAMS["odo_turn"])),
+    ):  # fmt: skip
+        v = np.asarray(sig, float).reshape(-1)
+        if v.shape != (2,) or not np.all(v >= 0.0):
+            raise ValueError(f"{key} = {sig!r}: expected two numbers >= 0")
+        for c, name in ((a, 0), (b, 1)):
+            if c in est and not v[name] > 0.0:
+                raise ValueError(
+                    f"{key} = {sig!r}: estimate_aid_params needs a prior > 0 for every "
+                    "parameter it names"
+                )
+        setattr(s, key, np.where([a in est, b in est], v, 0.0))
 
 
 #: A 15-state vector at the CSV edge (nav_sigma.csv, innovations.csv): the attitude in deg,
@@ -515,7 +559,8 @@ def run_nav(
         vertical=vertical,
         h_ref=h_ref,
         hold_sigma=config.hold_sigma,
-        estimate=parse_scale_factors(config.estimate_scale_factors),
+        estimate=parse_scale_factors(config.estimate_scale_factors)
+        + parse_aid_params(config.estimate_aid_params),
     )
     out = flt.run(t, gyro, accel, sched, record_cov=record_cov)
     ts, xs, bs, ss, Ps = out.t, out.x, out.bias, out.sigma, out.P
@@ -653,6 +698,15 @@ def run(
             by_index[c]: {"estimate_ppm": float(res.c_hat[c] * 1e6),
                           "sigma_ppm": float(res.c_sigma[c] * 1e6)}
             for c in estimated
+        }  # fmt: skip
+    params = parse_aid_params(config.estimate_aid_params)
+    if params and res.c_hat is not None and res.c_sigma is not None:
+        by_index = {v: k for k, v in AID_PARAMS.items()}
+        unit = {"nhc_x": "m", "nhc_slip": "s", "odo_y": "m", "odo_turn": "s"}
+        extras["estimated_aid_params"] = {
+            by_index[c]: {f"estimate_{unit[by_index[c]]}": float(res.c_hat[c]),
+                          f"sigma_{unit[by_index[c]]}": float(res.c_sigma[c])}
+            for c in params
         }  # fmt: skip
     return res.solution, extras
 

@@ -10,6 +10,21 @@ gain mask; the ZUPT and ZARU updates do not correct the heading (nothing observe
 standstill; their yaw gain only feeds on correlations that unmodelled errors built up).
 Zero consider variances give back the plain 15-state filter.
 
+Aid-model parameters (indices :data:`NHC_POINT`, :data:`NHC_SLIP`, :data:`ODO_POINT`,
+:data:`ODO_TURN`; off unless estimated, ``AidConfig.estimate_aid_params``): the effective
+point of a tyre is no fixed mark on the car. The NHC point's forward position and the slip
+coefficient of its lateral velocity, the odometer point's lateral position (where a
+differential wheel-radius error puts it) and a turn coefficient of its speed enter the
+innovations only, through ``omega x l`` and ``omega_z v_x``: their columns are written by
+the filter loop, with the rate of two samples back. Why they matter: in a turn the NHC's
+lever term reads a gyro z scale-factor error ``s`` as ``s l_x omega_z``, the same as a
+forward error of its point, and through the scale factor's consider columns the filter
+answers a lateral residual of that form with the turned angle so far times it, a heading
+error. On ``triangle-3-stops`` (paper profile, seeds 1-30) estimating gz with the NHC
+point and slip takes zupt+nhc from 1.93 to 1.38 m median final error (zupt: 1.58 m); the
+odometer then costs (zupt+nhc+odo 2.34 m, its heading +9 deg on average), so they are off
+by default (README, "Estimated scale factors").
+
 Reset of the heading frame (:func:`reset_frame`, after every correction): a car's heading
 error is unobservable as a whole, and the velocity and position errors it causes are a
 rotation of the true ones, ``dv = [v x] psi`` to first order, about the current estimate
@@ -48,8 +63,15 @@ Array = NDArray[np.float64]
 #: never estimated), index: 0 the odometer's relative scale error; 1-3 the gyro scale
 #: factor errors (x, y, z); 4-9 the gyro misalignments m_ij (axis i reads m_ij omega_j),
 #: (i, j) = (0,1), (0,2), (1,0), (1,2), (2,0), (2,1); 10-12 and 13-18 the same for the
-#: accelerometer (acting on the specific force less the gravity it reads at rest).
-N_CONSIDER = 19
+#: accelerometer (acting on the specific force less the gravity it reads at rest); 19-22
+#: the aid-model parameters (module docstring).
+N_CONSIDER = 23
+#: consider indices of the NHC point's model: 19 its forward position error (m, the point
+#: at ``l + (c, 0, 0)``), 20 its slip coefficient error (s, ``v_y = (slip + c) w_z v_x``)
+NHC_POINT, NHC_SLIP = 19, 20
+#: the odometer's: 21 its point's lateral position error (m, at ``l + (0, c, 0)``), 22 a
+#: turn coefficient (s: it reads ``v_x + c w_z v_x``)
+ODO_POINT, ODO_TURN = 21, 22
 _MIS_PAIRS = np.array([[0, 1], [0, 2], [1, 0], [1, 2], [2, 0], [2, 1]], dtype=np.int64)
 
 

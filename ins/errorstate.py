@@ -116,6 +116,10 @@ from numpy.typing import ArrayLike, NDArray
 from ins import earth
 from ins.consider import (
     N_CONSIDER,
+    NHC_POINT,
+    NHC_SLIP,
+    ODO_POINT,
+    ODO_TURN,
     consider_propagate,
     consider_variances,
     lever_consider_columns,
@@ -435,8 +439,9 @@ def error_between(x_hat: ArrayLike, bias_hat: ArrayLike, x: ArrayLike, bias: Arr
 
 #: Consider parameters the filter may estimate (``ErrorStateFilter(estimate=...)``): the
 #: gyro and accelerometer scale factors and misalignments (1-18), which
-#: :func:`compensate_rate` and :func:`compensate_force` apply.
-ESTIMABLE = frozenset(range(1, 19))
+#: :func:`compensate_rate` and :func:`compensate_force` apply, and the aid-model
+#: parameters (19-22, ins.consider), which the NHC and odometer models apply.
+ESTIMABLE = frozenset(range(1, 23))
 
 
 # --- the filter loop -----------------------------------------------------------------------
@@ -587,6 +592,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     y1, H1, R1, S1 = np.empty(1), np.empty((1, N_STATES)), np.empty((1, 1)), np.empty((1, 1))
     fd = np.empty(3)
     w_lag = np.zeros((2, 3))
+    lev_nhc = np.zeros(3)
+    lev_odo = np.zeros(3)
     fd_lag = np.zeros((2, 3))
     have_lag = 0
     consider = False
@@ -719,13 +726,20 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         if nhc_flag[k]:
             v_x = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
             # Tyre slip: the NHC point moves sideways by slip * omega_z * v_x.
-            z2[0] = nhc_z[k, 0] + nhc_slip[0] * w[2] * v_x
+            z2[0] = nhc_z[k, 0] + (nhc_slip[0] + c_hat[NHC_SLIP]) * w[2] * v_x
             z2[1] = nhc_z[k, 1]
             for i in range(2):
                 s2[i] = nhc_sigma[i] + nhc_sigma_speed[i] * abs(v_x)
-            body_velocity_model(x, C, bias, wlev, nhc_lever, rows_nhc, z2, s2, y2, H2, R2)
-            add_lever_gyro_noise(R2, rows_nhc, nhc_lever, lever_sigma)
+            lev_nhc[0] = nhc_lever[0] + c_hat[NHC_POINT]
+            lev_nhc[1] = nhc_lever[1]
+            lev_nhc[2] = nhc_lever[2]
+            body_velocity_model(x, C, bias, wlev, lev_nhc, rows_nhc, z2, s2, y2, H2, R2)
+            add_lever_gyro_noise(R2, rows_nhc, lev_nhc, lever_sigma)
             lever_consider_columns(H2, wjac, hc2)
+            if nc > NHC_SLIP:  # the NHC point's model (ins.consider, "Aid-model parameters")
+                hc2[0, NHC_POINT] = -wjac[2]
+                hc2[1, NHC_POINT] = wjac[1]
+                hc2[0, NHC_SLIP] = wjac[2] * v_x
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y2, H2, hc2, R2, S2, gate, vertical, save,
                 keep_all, est, change,
@@ -738,18 +752,25 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         if odo_flag[k]:
             z1[0] = odo_z[k]
             s1[0] = odo_sigma[k]
-            body_velocity_model(x, C, bias, wlev, odo_lever, rows_odo, z1, s1, y1, H1, R1)
-            add_lever_gyro_noise(R1, rows_odo, odo_lever, lever_sigma)
+            lev_odo[0] = odo_lever[0]
+            lev_odo[1] = odo_lever[1] + c_hat[ODO_POINT]
+            lev_odo[2] = odo_lever[2]
+            body_velocity_model(x, C, bias, wlev, lev_odo, rows_odo, z1, s1, y1, H1, R1)
+            add_lever_gyro_noise(R1, rows_odo, lev_odo, lever_sigma)
+            fwd_now = y1[0] + z1[0]
             if not math.isnan(fwd_prev):
-                fwd_now = y1[0] + z1[0]
                 if odo_mean[0] > 0.0:
                     # The speed is the interval mean: predict it by the mean of the end speeds.
                     y1[0] = 0.5 * (fwd_now + fwd_prev) - z1[0]
                 # Wheel slip: the driven wheels read slip * a_x more than the car moves.
                 y1[0] += odo_slip[0] * (fwd_now - fwd_prev) / dt
+            y1[0] += c_hat[ODO_TURN] * w[2] * fwd_now
             # The speed carries the odometer scale error: y = ... - c z (consider param 0).
             hc_odo[0, 0] = -z1[0]
             lever_consider_columns(H1, wjac, hc_odo)
+            if nc > ODO_TURN:  # the odometer point's model, likewise
+                hc_odo[0, ODO_POINT] = wjac[2]
+                hc_odo[0, ODO_TURN] = -wjac[2] * fwd_now
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y1, H1, hc_odo, R1, S1, gate, vertical, save,
                 keep_all, est, change,
@@ -784,7 +805,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             dcm_jit(x, C)
             w1, w2 = wlev[1] - bias[4], wlev[2] - bias[5]
             fwd_prev = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
-            fwd_prev += w1 * odo_lever[2] - w2 * odo_lever[1]
+            fwd_prev += w1 * odo_lever[2] - w2 * (odo_lever[1] + c_hat[ODO_POINT])
         out_x[k, :] = x
         out_bias[k, :] = bias
         for i in range(N_STATES):
@@ -1031,6 +1052,10 @@ class ErrorStateFilter:
         nz = self.noise
         if self.Pcc is None:
             self.Pcc = np.diag(consider_variances(nz, 0.0))
+            self.Pcc[NHC_POINT, NHC_POINT] = float(schedule.nhc_param_sigma[0]) ** 2
+            self.Pcc[NHC_SLIP, NHC_SLIP] = float(schedule.nhc_param_sigma[1]) ** 2
+            self.Pcc[ODO_POINT, ODO_POINT] = float(schedule.odo_param_sigma[0]) ** 2
+            self.Pcc[ODO_TURN, ODO_TURN] = float(schedule.odo_param_sigma[1]) ** 2
         self.Pcc[0, 0] = float(schedule.odo_scale[0]) ** 2  # this block's odometer
         u = filter_loop(  # type: ignore[call-arg]  # numba dispatcher: no signature for mypy
             self.x, self.mem, self.bias, self.P, self.pxc, self.Pcc, self.est, self.c_hat,

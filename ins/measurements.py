@@ -364,7 +364,9 @@ class Schedule:
     lever arms (3,) m body FRD, ``odo_mean`` (1,) > 0 when the speed is the mean over the
     sample interval (predicted as the mean of the interval's end speeds), ``nhc_slip`` (1,) s the
     lateral slip of the NHC point per lateral acceleration (``v_y = slip * omega_z * v_x``
-    is the expected lateral velocity), ``gyro_sigma`` (3,) rad/s the white noise of one
+    is the expected lateral velocity), ``nhc_param_sigma`` (2,) and ``odo_param_sigma`` (2,)
+    the priors of the estimated aid-model parameters (zero: not modelled; ins.consider),
+    ``gyro_sigma`` (3,) rad/s the white noise of one
     gyro sample (it reaches NHC and odometer through their lever arms), ``odo_scale`` (1,)
     the 1-sigma relative scale error of the odometer (consider noise on the position),
     ``odo_slip`` (1,) s the driven wheels' longitudinal slip per forward acceleration (the
@@ -387,6 +389,8 @@ class Schedule:
     nhc_sigma_speed: Array = _FILLED
     nhc_lever: Array = _FILLED
     nhc_slip: Array = _FILLED
+    nhc_param_sigma: Array = _FILLED
+    odo_param_sigma: Array = _FILLED
     gyro_sigma: Array = _FILLED
     odo_flag: Array = _FILLED
     odo_z: Array = _FILLED
@@ -414,7 +418,8 @@ class Schedule:
     _CONSTANT = {
         "zaru_sigma": (3, 1e-3), "rest_var": (6, 0.0), "nhc_sigma": (2, 0.05),
         "nhc_sigma_speed": (2, 0.0), "nhc_lever": (3, 0.0),
-        "nhc_slip": (1, 0.0), "gyro_sigma": (3, 0.0),
+        "nhc_slip": (1, 0.0), "nhc_param_sigma": (2, 0.0), "odo_param_sigma": (2, 0.0),
+        "gyro_sigma": (3, 0.0),
         "odo_lever": (3, 0.0), "odo_mean": (1, 0.0), "odo_scale": (1, 0.0),
         "odo_slip": (1, 0.0),
         "gnss_lever": (3, 0.0), "mark_lla": (3, 0.0),

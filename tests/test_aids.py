@@ -324,6 +324,10 @@ def test_a_scenario_names_a_bad_estimated_scale_factor():
         load_scenario("triangle-3-stops", ["nav.estimate_scale_factors=gq"])
     with pytest.raises(ConfigError, match="nav.aids = 'zupt\\+lidar': expected none"):
         load_scenario("triangle-3-stops", ["nav.aids=zupt+lidar"])
+    s = load_scenario("triangle-3-stops", ["nav.estimate_aid_params=nhc_x+nhc_slip"])
+    assert s.nav.estimate_aid_params == "nhc_x+nhc_slip"
+    with pytest.raises(ConfigError, match="nav.estimate_aid_params = 'nhc_y': expected none"):
+        load_scenario("triangle-3-stops", ["nav.estimate_aid_params=nhc_y"])
 
 
 def test_schedule_wiring(drive):
@@ -535,7 +539,9 @@ def _corner_profile(t):
     return u, du, -kappa * u
 
 
-def _corner_runs(body_aids=True, estimate=(), seeds=range(12), lever_rate="true", noisy=True):
+def _corner_runs(
+    body_aids=True, estimate=(), seeds=range(12), lever_rate="true", noisy=True, aid_truth=None
+):
     """Seeded runs of the corner-stop drive; ``body_aids=False``: ZUPT and ZARU only.
 
     ``estimate``: consider indices the filter estimates (ErrorStateFilter); each run is
@@ -544,7 +550,9 @@ def _corner_runs(body_aids=True, estimate=(), seeds=range(12), lever_rate="true"
     rate at the stamp (what a car does), ``"filter"`` the filter's own prediction of it from
     the interval means, ``1.5 w_k - 0.5 w_(k-1)`` (then the NHC is model-matched too).
     ``noisy=False``: no sensor, measurement or initial errors and no scale errors (the
-    filter's model is unchanged).
+    filter's model is unchanged). ``aid_truth``: the aid-model parameters of the truth,
+    ``{"nhc_x": m, "nhc_slip": s, "odo_y": m, "odo_turn": s}`` (the filter assumes zero),
+    and ``aid_sigma`` their priors for the estimated ones (``estimate`` indices 19-22).
     """
     n = int(_corner_segments()[1] / DT)
     t = np.arange(1, n + 1) * DT
@@ -573,11 +581,16 @@ def _corner_runs(body_aids=True, estimate=(), seeds=range(12), lever_rate="true"
             meas = _measurements(truth, gyro_true, still, rng, msig, _corner_profile)
             w_end = np.vstack([gyro_true[:1], 1.5 * gyro_true[1:] - 0.5 * gyro_true[:-1]])
             meas["nhc"] = meas["nhc"] + np.cross(w_end, CORNER_LEVER)[:, 1:]
+        if aid_truth:
+            _add_aid_truth(meas, truth, gyro_true, aid_truth)
         dx0 = k * np.r_[rng.multivariate_normal(np.zeros(9), P0[:9, :9]), np.zeros(6)]
         x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
         sch = _schedule(still, meas, n, sig)
         sch.gnss_flag[:] = False
         sch.nhc_lever = CORNER_LEVER
+        if aid_truth:
+            sch.nhc_param_sigma = np.array(aid_truth["aid_sigma"][:2])
+            sch.odo_param_sigma = np.array(aid_truth["aid_sigma"][2:])
         if not body_aids:
             sch.nhc_flag[:] = False
             sch.odo_flag[:] = False
@@ -589,6 +602,25 @@ def _corner_runs(body_aids=True, estimate=(), seeds=range(12), lever_rate="true"
         err = _errors(out.x, out.bias, truth.states[1:], np.tile(np.r_[b_a, b_g], (n, 1)))
         runs.append((out, err, scale - 1.0) if estimate else (out, err))
     return runs
+
+
+def _add_aid_truth(meas, truth, gyro_true, p):
+    """Move the NHC and odometer truth by the aid-model parameters ``p`` (see _corner_runs).
+
+    Each term takes the filter's own rate model: the lever terms the extrapolated interval
+    means, the slip and turn terms the sample itself.
+    """
+    w = np.vstack([gyro_true[:1], 1.5 * gyro_true[1:] - 0.5 * gyro_true[:-1]])
+    wz = gyro_true[:, 2]
+    C = attitude.dcm_from_quat(truth.q_nb[1:])
+    vx = np.einsum("kji,kj->ki", C, truth.v_n[1:])[:, 0]
+    # the NHC point p["nhc_x"] further forward: + w x (dx, 0, 0) = (0, w_z dx, -w_y dx)
+    meas["nhc"] = meas["nhc"] + np.column_stack([w[:, 2], -w[:, 1]]) * p["nhc_x"]
+    # the NHC says the point's constraint velocity; the truth's point slips p["nhc_slip"]
+    # w_z v_x beyond the filter's model, so the constraint it should say is that less
+    meas["nhc"][:, 0] -= p["nhc_slip"] * wz * vx
+    # the odometer point p["odo_y"] further right: + (w x (0, dy, 0))_x = -w_z dy
+    meas["odo"] = meas["odo"] - w[:, 2] * p["odo_y"] + p["odo_turn"] * wz * vx
 
 
 @pytest.fixture(scope="module")
@@ -716,3 +748,59 @@ def test_with_the_filters_lever_rate_the_nhc_leaves_the_gz_estimate_unbiased():
     # step's own rate and force: +0.30; from the previous sample's: -0.23.
     z = _gz_z(_corner_runs(True, estimate=(3,), seeds=range(48), lever_rate="filter"))
     assert abs(z.mean()) < 3.0 / np.sqrt(z.size), (z.mean(), np.sqrt(np.mean(z**2)))
+
+
+AID_TRUTH = {"nhc_x": 0.02, "nhc_slip": -0.004, "odo_y": 0.004, "odo_turn": 0.008,
+             "aid_sigma": (0.03, 0.005, 0.01, 0.01)}  # fmt: skip
+
+
+def test_the_aid_model_parameters_are_learnt_in_the_corners():
+    # The corner drive with the NHC point 2 cm further forward than the filter assumes, a
+    # slip coefficient 4 ms below its model, the odometer point 4 mm to the right and a turn
+    # coefficient of 8 ms, all four estimated with gz from their priors (3 cm, 5 ms, 1 cm,
+    # 10 ms). Measured, 12 seeds: errors over sigma within 2.6 (means -0.62 / +0.08 /
+    # -0.75 / -0.56), sigmas 9.7 mm, 3.2 ms, 9.2 mm, 7.1 ms. The NHC point is learnt only
+    # as far as the gz scale factor lets it: in the lever term they are one (s l_x + dx)
+    # w_z. Noise-free the estimates end 0.9 mm, 1.2 ms, 5.1 mm and 4.8 ms off. With the NHC
+    # slip column's sign flipped the noise-free slip estimate goes the wrong way (checked).
+    from ins.aids import AID_PARAMS
+
+    names = ("nhc_x", "nhc_slip", "odo_y", "odo_turn")
+    idx = [AID_PARAMS[k] for k in names]
+    true = np.array([AID_TRUTH[k] for k in names])
+    prior = np.array(AID_TRUTH["aid_sigma"])
+    runs = _corner_runs(True, estimate=(3, *idx), seeds=range(12), lever_rate="filter",
+                        aid_truth=AID_TRUTH)  # fmt: skip
+    for out, _, _ in runs:
+        z = (out.c_hat[idx] - true) / out.c_sigma[idx]
+        assert np.all(np.abs(z) < 3.0), (out.c_hat[idx], out.c_sigma[idx])
+        assert np.all(out.c_sigma[idx] < prior), out.c_sigma[idx]
+        assert out.c_sigma[idx[0]] < 0.5 * prior[0] and out.c_sigma[idx[1]] < 0.7 * prior[1]
+    (clean, _, _), = _corner_runs(True, (3, *idx), [0], lever_rate="filter", noisy=False,
+                                  aid_truth=AID_TRUTH)  # fmt: skip
+    assert np.all(np.abs(clean.c_hat[idx] - true) < clean.c_sigma[idx]), clean.c_hat[idx]
+    assert abs(clean.c_hat[idx[0]] - true[0]) < 0.1 * true[0]
+    assert 0.5 * true[1] > clean.c_hat[idx[1]] > 1.5 * true[1]  # (negative)
+
+
+def test_aid_model_parameters_off_leave_the_filter_as_it_was(drive):
+    # Priors set but nothing estimated: the schedule carries zero priors and the run is
+    # bit-identical to the default configuration's.
+    t, gyro, accel, truth, still = drive
+    odo = aids.OdometerData(t=t, speed=np.ones(t.size), sigma=0.01)
+    base, _ = aids.build_schedule("zupt+nhc+odo", t, gyro, accel, MODEL, standstill=still,
+                                  odometer=odo)  # fmt: skip
+    cfg = aids.AidConfig(nhc_param_sigma=(0.05, 0.01), odo_param_sigma=(0.02, 0.02))
+    s, _ = aids.build_schedule("zupt+nhc+odo", t, gyro, accel, MODEL, standstill=still,
+                               odometer=odo, config=cfg)  # fmt: skip
+    assert not np.any(s.nhc_param_sigma) and not np.any(s.odo_param_sigma)
+    est = dataclasses.replace(cfg, estimate_aid_params="nhc_x+odo_turn")
+    s2, _ = aids.build_schedule("zupt+nhc+odo", t, gyro, accel, MODEL, standstill=still,
+                                odometer=odo, config=est)  # fmt: skip
+    assert np.array_equal(s2.nhc_param_sigma, [0.05, 0.0])
+    assert np.array_equal(s2.odo_param_sigma, [0.0, 0.02])
+    no_prior = dataclasses.replace(est, nhc_param_sigma=(0.0, 0.01))
+    with pytest.raises(ValueError, match="nhc_param_sigma"):
+        aids.build_schedule("zupt+nhc", t, gyro, accel, MODEL, standstill=still, config=no_prior)
+    with pytest.raises(ValueError, match="estimate_aid_params"):
+        aids.parse_aid_params("nhc_x+nhc_z")

@@ -100,6 +100,21 @@ def test_estimated_scale_factors_reach_the_metrics():
     assert abs(gz["estimate_ppm"] - true) < 3 * gz["sigma_ppm"], (gz, true)
 
 
+def test_estimated_aid_params_reach_the_metrics():
+    """nav.estimate_aid_params: the NHC point's estimate, in metres, and its sigma in metrics."""
+    sets = ["nav.aids=zupt+nhc", "drive.laps=1", "nav.estimate_aid_params=nhc_x+nhc_slip"]
+    sc = load_scenario("triangle-3-stops", sets)
+    bench = trial.run_bench(sc, 2, progress=lambda f: None)
+    assert bench.aux["aid_config"].estimate_aid_params == "nhc_x+nhc_slip"
+    m = trial.score_run(bench, trial.navigate_bench(bench), "zupt+nhc")
+    p = m["estimated_aid_params"]
+    assert list(p) == ["nhc_x", "nhc_slip"]
+    prior = bench.aux["aid_config"].nhc_param_sigma
+    assert 0 < p["nhc_x"]["sigma_m"] < prior[0] and 0 < p["nhc_slip"]["sigma_s"] < prior[1]
+    assert abs(p["nhc_x"]["estimate_m"]) < 3 * prior[0]
+    assert "estimated_scale_factors" not in m
+
+
 def test_prefilter_needs_a_calibration():
     from ins.pipeline import parse_options
 
