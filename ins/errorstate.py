@@ -90,18 +90,19 @@ without the columns). On ``triangle-3-stops`` (30 seeds) the columns took the me
 error of zupt+nhc from 2.19 to 2.07 m and of zupt+nhc+odo from 1.60 to 1.47 m.
 
 Consider propagation: the scale-factor and misalignment columns grow with the rate and the
-dynamic specific force (:func:`ins.consider.consider_propagate`), and, like the lever
-columns, they take the rate and force of two samples back, not the step's own. Through the
-lever terms' rate (for interval means ``1.5 w_k - 0.5 w_(k-1)``) and the step itself, the
-noise of the last two samples is in the innovations the columns' gain meets, and a column
-built from it biases that gain one way (errors in variables). On the corner-stop drive of
-tests/test_aids.py (48 seeds, NHC and odometer, gz estimated, the NHC truth from the
-filter's lever-rate model) the estimate's error over its sigma averaged +0.30 with the
-step's own rate and force, -0.23 with the previous sample's and -0.02 with those of two
-samples back (with sensor noise alone: +0.28, -0.26, -0.06; with a 1 % accelerometer scale
-factor in the model: +0.94, +0.06, +0.21). On ``triangle-3-stops`` (60 seeds, paired
-against the step's own) no final error moved beyond its standard error: zupt -0.002 m (se
-0.007), zupt+nhc -0.061 m (se 0.052), zupt+nhc+odo +0.050 m (se 0.058).
+dynamic specific force (:func:`ins.consider.consider_propagate`), and they take those of
+the last sample whose noise is not in the coming innovations, not the step's own: one
+sample back for point samples, two for interval means, whose lever terms take
+``1.5 w_k - 0.5 w_(k-1)``. A column built from noise that the innovations also carry
+biases the gain one way (errors in variables, as for the lever columns). On the corner-stop
+drive of tests/test_aids.py (interval means; 48 seeds, NHC and odometer, gz estimated, the
+NHC truth from the filter's lever-rate model) the estimate's error over its sigma averaged
++0.30 with the step's own rate and force, -0.23 with the previous sample's and -0.02 with
+those of two samples back (with sensor noise alone: +0.28, -0.26, -0.06; with a 1 %
+accelerometer scale factor in the model: +0.94, +0.06, +0.21). On ``triangle-3-stops``
+(point samples, 60 seeds, paired against the step's own) no final error moved beyond its
+standard error: with one sample back zupt -0.001 m (se 0.003), zupt+nhc -0.024 m (se
+0.020), zupt+nhc+odo +0.006 m (se 0.029).
 """
 
 from __future__ import annotations
@@ -596,6 +597,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     lev_odo = np.zeros(3)
     fd_lag = np.zeros((2, 3))
     have_lag = 0
+    lag = 1 if kind == KIND_POINT else 2  # samples back (module docstring)
     consider = False
     for c in range(Pcc.shape[0]):
         if Pcc[c, c] > 0.0:
@@ -683,11 +685,13 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 for c in range(nc):
                     pxc[2, c] = pxc[5, c] = 0.0
             if consider:
-                # The consider columns take the rate and force of two samples back: the
-                # last two samples' noise is in the coming innovations (module docstring,
-                # "Consider propagation").
-                if have_lag >= 2:
-                    consider_propagate(P, F, pxc, Pcc, C, w_lag[1], fd_lag[1], dt, _PATTERN, A_c)
+                # The consider columns take the rate and force of the last sample whose
+                # noise is not in the coming innovations (module docstring, "Consider
+                # propagation").
+                if have_lag >= lag:
+                    consider_propagate(
+                        P, F, pxc, Pcc, C, w_lag[lag - 1], fd_lag[lag - 1], dt, _PATTERN, A_c
+                    )
                 else:
                     consider_propagate(P, F, pxc, Pcc, C, w, fd, dt, _PATTERN, A_c)
             for i in range(3):
