@@ -21,9 +21,11 @@ lever term reads a gyro z scale-factor error ``s`` as ``s l_x omega_z``, the sam
 forward error of its point, and through the scale factor's consider columns the filter
 answers a lateral residual of that form with the turned angle so far times it, a heading
 error. On ``triangle-3-stops`` (paper profile, seeds 1-30) estimating gz with the NHC
-point and slip takes zupt+nhc from 1.94 to 1.45 m median final error (zupt: 1.54 m); the
-odometer then costs (zupt+nhc+odo 2.00 m, its heading +8 deg on average), so they are off
-by default (README, "Estimated scale factors").
+point and slip takes zupt+nhc from 2.03 to 1.41 m median final error (zupt: 1.51 m; over
+60 seeds, paired, zupt+nhc ends 0.39 m closer than zupt, se 0.15). But the heading then
+turns overconfident (zupt+nhc attitude NEES 5.3, as with gz alone), and the odometer costs
+(zupt+nhc+odo 1.95 m, its heading +7 deg on average), so they are off by default (README,
+"Estimated scale factors").
 
 Reset of the heading frame (:func:`reset_frame`, after every correction): a car's heading
 error is unobservable as a whole, and the velocity and position errors it causes are a
@@ -92,9 +94,8 @@ def consider_propagate(P, Phi, pxc, Pcc, C, w, fd, dt, pattern, A):
 
     ``d psi/dt = -C dw`` with ``dw_i = s_i w_i + m_ij w_j`` (gyro scale factor and
     misalignment on the compensated rate ``w`` (3,)), ``d dv/dt = C df`` likewise on the
-    dynamic specific force ``fd`` (3,) (the filter passes those of the last sample whose
-    noise is not in the coming innovations: ins.errorstate, "Consider propagation"):
-    ``G = d x / d c`` over the step (15, nc) is
+    dynamic specific force ``fd`` (3,) (the step's own: ins.errorstate, "Consider
+    propagation"): ``G = d x / d c`` over the step (15, nc) is
     non-zero in the psi and dv rows. ``pxc <- Phi pxc + G Pcc`` and
     ``P += (Phi pxc) G^T + G (Phi pxc)^T + G Pcc G^T``; ``Pcc`` (nc, nc), constant
     parameters, is unchanged. ``A`` (15, nc) is scratch.

@@ -89,20 +89,16 @@ NEES means are 3.7 / 2.9 / 2.9, position / velocity / attitude, against 3.9 / 3.
 without the columns). On ``triangle-3-stops`` (30 seeds) the columns took the median final
 error of zupt+nhc from 2.19 to 2.07 m and of zupt+nhc+odo from 1.60 to 1.47 m.
 
-Consider propagation: the scale-factor and misalignment columns grow with the rate and the
-dynamic specific force (:func:`ins.consider.consider_propagate`), and they take those of
-the last sample whose noise is not in the coming innovations, not the step's own: one
-sample back for point samples, two for interval means, whose lever terms take
-``1.5 w_k - 0.5 w_(k-1)``. A column built from noise that the innovations also carry
-biases the gain one way (errors in variables, as for the lever columns). On the corner-stop
-drive of tests/test_aids.py (interval means; 48 seeds, NHC and odometer, gz estimated, the
-NHC truth from the filter's lever-rate model) the estimate's error over its sigma averaged
-+0.30 with the step's own rate and force, -0.23 with the previous sample's and -0.02 with
-those of two samples back (with sensor noise alone: +0.28, -0.26, -0.06; with a 1 %
-accelerometer scale factor in the model: +0.94, +0.06, +0.21). On ``triangle-3-stops``
-(point samples, 60 seeds, paired against the step's own) no final error moved beyond its
-standard error: with one sample back zupt -0.001 m (se 0.003), zupt+nhc -0.024 m (se
-0.020), zupt+nhc+odo +0.006 m (se 0.029).
+Consider propagation: the scale-factor and misalignment columns grow with the step's own
+rate and dynamic specific force (:func:`ins.consider.consider_propagate`), whose noise the
+coming innovations also carry: an errors-in-variables bias, as for the lever columns. It is
+measured and left in place. On the corner-stop drive of tests/test_aids.py (interval means;
+48 seeds, NHC and odometer, gz estimated, the NHC truth from the filter's lever-rate model)
+the estimate's error over its sigma averages +0.30; with the columns built from the
+previous sample -0.23, from two samples back -0.02. But the lag costs the bmi088 grade's
+zupt+nhc+odo on ``triangle-3-stops`` (30 seeds, paired): +0.20 m (se 0.05) one sample
+back, +0.38 m (se 0.09) two back; on the paper profile one sample back moves no final error
+beyond its standard error (60 seeds: zupt+nhc -0.024 m, se 0.020).
 """
 
 from __future__ import annotations
@@ -592,12 +588,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     y2, H2, R2, S2 = np.empty(2), np.empty((2, N_STATES)), np.empty((2, 2)), np.empty((2, 2))
     y1, H1, R1, S1 = np.empty(1), np.empty((1, N_STATES)), np.empty((1, 1)), np.empty((1, 1))
     fd = np.empty(3)
-    w_lag = np.zeros((2, 3))
     lev_nhc = np.zeros(3)
     lev_odo = np.zeros(3)
-    fd_lag = np.zeros((2, 3))
-    have_lag = 0
-    lag = 1 if kind == KIND_POINT else 2  # samples back (module docstring)
     consider = False
     for c in range(Pcc.shape[0]):
         if Pcc[c, c] > 0.0:
@@ -685,21 +677,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 for c in range(nc):
                     pxc[2, c] = pxc[5, c] = 0.0
             if consider:
-                # The consider columns take the rate and force of the last sample whose
-                # noise is not in the coming innovations (module docstring, "Consider
-                # propagation").
-                if have_lag >= lag:
-                    consider_propagate(
-                        P, F, pxc, Pcc, C, w_lag[lag - 1], fd_lag[lag - 1], dt, _PATTERN, A_c
-                    )
-                else:
-                    consider_propagate(P, F, pxc, Pcc, C, w, fd, dt, _PATTERN, A_c)
-            for i in range(3):
-                w_lag[1, i] = w_lag[0, i]
-                fd_lag[1, i] = fd_lag[0, i]
-                w_lag[0, i] = w[i]
-                fd_lag[0, i] = fd[i]
-            have_lag += 1
+                consider_propagate(P, F, pxc, Pcc, C, w, fd, dt, _PATTERN, A_c)
         t_prev = t[k]
         if rest_change[k]:
             for i in range(6):
