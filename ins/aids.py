@@ -319,8 +319,8 @@ def _aid_param_priors(s: Schedule, config: AidConfig) -> None:
         v = np.asarray(sig, float).reshape(-1)
         if v.shape != (2,) or not np.all(v >= 0.0):
             raise ValueError(f"{key} = {sig!r}: expected two numbers >= 0")
-        for c, name in ((a, 0), (b, 1)):
-            if c in est and not v[name] > 0.0:
+        for i, c in enumerate((a, b)):
+            if c in est and not v[i] > 0.0:
                 raise ValueError(
                     f"{key} = {sig!r}: estimate_aid_params needs a prior > 0 for every "
                     "parameter it names"

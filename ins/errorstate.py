@@ -718,10 +718,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             body_velocity_model(x, C, bias, wlev, lev_nhc, rows_nhc, z2, s2, y2, H2, R2)
             add_lever_gyro_noise(R2, rows_nhc, lev_nhc, lever_sigma)
             lever_consider_columns(H2, wjac, hc2)
-            if nc > NHC_SLIP:  # the NHC point's model (ins.consider, "Aid-model parameters")
-                hc2[0, NHC_POINT] = -wjac[2]
-                hc2[1, NHC_POINT] = wjac[1]
-                hc2[0, NHC_SLIP] = wjac[2] * v_x
+            # the NHC point's model (ins.consider, "Aid-model parameters")
+            hc2[0, NHC_POINT] = -wjac[2]
+            hc2[1, NHC_POINT] = wjac[1]
+            hc2[0, NHC_SLIP] = wjac[2] * v_x
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y2, H2, hc2, R2, S2, gate, vertical, save,
                 keep_all, est, change,
@@ -750,9 +750,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             # The speed carries the odometer scale error: y = ... - c z (consider param 0).
             hc_odo[0, 0] = -z1[0]
             lever_consider_columns(H1, wjac, hc_odo)
-            if nc > ODO_TURN:  # the odometer point's model, likewise
-                hc_odo[0, ODO_POINT] = wjac[2]
-                hc_odo[0, ODO_TURN] = -wjac[2] * fwd_now
+            hc_odo[0, ODO_POINT] = wjac[2]  # the odometer point's model, likewise
+            hc_odo[0, ODO_TURN] = -wjac[2] * fwd_now
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y1, H1, hc_odo, R1, S1, gate, vertical, save,
                 keep_all, est, change,
