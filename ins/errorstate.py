@@ -747,8 +747,12 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 # Wheel slip: the driven wheels read slip * a_x more than the car moves.
                 y1[0] += odo_slip[0] * (fwd_now - fwd_prev) / dt
             y1[0] += c_hat[ODO_TURN] * w[2] * fwd_now
-            # The speed carries the odometer scale error: y = ... - c z (consider param 0).
-            hc_odo[0, 0] = -z1[0]
+            # The speed carries the odometer scale error: y = ... - c h (consider param 0),
+            # with h the predicted speed. Not the measured one: its noise is the
+            # innovation's too, and a column that carries it pushes the state along the
+            # scale's cross-covariance at every update (errors in variables; README,
+            # "Odometer").
+            hc_odo[0, 0] = -(y1[0] + z1[0])
             lever_consider_columns(H1, wjac, hc_odo)
             hc_odo[0, ODO_POINT] = wjac[2]  # the odometer point's model, likewise
             hc_odo[0, ODO_TURN] = -wjac[2] * fwd_now

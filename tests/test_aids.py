@@ -127,7 +127,8 @@ def _measurements(truth, gyro, still, rng, sig, profile=_profile, nhc_lever=(0.0
     v_b = np.einsum("kji,kj->ki", C, truth.v_n[1:])
     t = truth.t[1:]
     rate = _true_rates(t, profile, _yaw_table(t[-1] + DT, profile))[0]
-    odo = v_b[:, 0] + np.cross(rate, ODO_LEVER)[:, 0] + rng.normal(0, sig["odo"], n)
+    odo_noise = rng.normal(0, sig["odo"], n)
+    odo = v_b[:, 0] + np.cross(rate, ODO_LEVER)[:, 0] + odo_noise
     k_gnss = np.arange(19, n, 20)  # 1 Hz
     ant = earth.lla_from_ned(
         states[k_gnss, 0],
@@ -139,6 +140,7 @@ def _measurements(truth, gyro, still, rng, sig, profile=_profile, nhc_lever=(0.0
     return dict(
         vel=truth.v_n[1:] + rng.normal(0, sig["zupt"], (n, 3)),
         odo=odo,
+        odo_noise=odo_noise,
         k_gnss=k_gnss,
         gnss=ant,
         nhc=(v_b + np.cross(rate, nhc_lever))[:, 1:] + rng.normal(0, sig["nhc"], (n, 2)),
@@ -540,7 +542,8 @@ def _corner_profile(t):
 
 
 def _corner_runs(
-    body_aids=True, estimate=(), seeds=range(12), lever_rate="true", noisy=True, aid_truth=None
+    body_aids=True, estimate=(), seeds=range(12), lever_rate="true", noisy=True, aid_truth=None,
+    nhc=True, odo_scale=0.0, odo_sigma=None,
 ):
     """Seeded runs of the corner-stop drive; ``body_aids=False``: ZUPT and ZARU only.
 
@@ -553,6 +556,9 @@ def _corner_runs(
     filter's model is unchanged). ``aid_truth``: the aid-model parameters of the truth,
     ``{"nhc_x": m, "nhc_slip": s, "odo_y": m, "odo_turn": s}`` (the filter assumes zero),
     and ``aid_sigma`` their priors for the estimated ones (``estimate`` indices 19-22).
+    ``nhc=False``: no NHC. ``odo_scale``: 1-sigma relative scale error of the odometer,
+    drawn per run into its truth and considered by the filter; ``odo_sigma`` its white
+    noise (m/s; default SIG's).
     """
     n = int(_corner_segments()[1] / DT)
     t = np.arange(1, n + 1) * DT
@@ -564,6 +570,8 @@ def _corner_runs(
     model = dataclasses.replace(MODEL, gyro_scale_factor_ppm=(CORNER_SF * 1e6,) * 3)
     noise = es.FilterNoise.from_error_model(model)
     sig = dict(SIG, nhc=0.003)  # a tight constraint: what exposes false heading information
+    if odo_sigma is not None:
+        sig["odo"] = odo_sigma
     runs = []
     for seed in seeds:
         rng = np.random.default_rng(100 + seed)
@@ -583,6 +591,10 @@ def _corner_runs(
             meas["nhc"] = meas["nhc"] + np.cross(w_end, CORNER_LEVER)[:, 1:]
         if aid_truth:
             _add_aid_truth(meas, truth, gyro_true, aid_truth)
+        if odo_scale:
+            # the wheels' radius error scales the speed, not the noise
+            c_odo = k * rng.normal(0, odo_scale)
+            meas["odo"] = meas["odo"] + c_odo * (meas["odo"] - meas["odo_noise"])
         dx0 = k * np.r_[rng.multivariate_normal(np.zeros(9), P0[:9, :9]), np.zeros(6)]
         x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
         sch = _schedule(still, meas, n, sig)
@@ -591,9 +603,12 @@ def _corner_runs(
         if aid_truth:
             sch.nhc_param_sigma = np.array(aid_truth["aid_sigma"][:2])
             sch.odo_param_sigma = np.array(aid_truth["aid_sigma"][2:])
+        sch.odo_scale = np.array([odo_scale])
         if not body_aids:
             sch.nhc_flag[:] = False
             sch.odo_flag[:] = False
+        if not nhc:
+            sch.nhc_flag[:] = False
         out = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free", estimate=estimate).run(
             t, gyro, accel, sch, record_cov=True
         )
@@ -751,6 +766,23 @@ def test_with_the_filters_lever_rate_the_nhc_leaves_the_gz_estimate_unbiased():
     # odometer (+0.18 with the NHC alone), inside 3 standard errors.
     z = _gz_z(_corner_runs(True, estimate=(3,), seeds=range(48), lever_rate="filter"))
     assert abs(z.mean()) < 3.0 / np.sqrt(z.size), (z.mean(), np.sqrt(np.mean(z**2)))
+
+
+def test_the_odometer_scale_consider_leaves_the_position_unbiased():
+    # The corner drive with ZUPT and a noisy odometer (0.1 m/s) whose scale error, 3 %
+    # 1 sigma, is drawn into the truth and considered by the filter (24 seeds). The
+    # position error's mean over the seeds, north and east at a quarter, half, three
+    # quarters and the end of the run, in standard errors: measured within 2.4. With the
+    # scale's column built from the measured speed instead of the predicted one, whose
+    # noise the innovation carries too (errors in variables), every update pushes the
+    # state along the scale's cross-covariance: -8.6 north at half-time, +6.2 east at
+    # the end (checked).
+    runs = _corner_runs(seeds=range(24), nhc=False, odo_scale=0.03, odo_sigma=0.1)
+    err = np.array([e[:, :2] for _, e in runs])
+    n = err.shape[1]
+    at = err[:, [n // 4, n // 2, 3 * n // 4, n - 1]]
+    z = at.mean(axis=0) / (at.std(axis=0, ddof=1) / np.sqrt(len(runs)))
+    assert np.abs(z).max() < 3.5, np.round(z, 2)
 
 
 AID_TRUTH = {"nhc_x": 0.02, "nhc_slip": -0.004, "odo_y": 0.004, "odo_turn": 0.008,
