@@ -225,18 +225,25 @@ def slip_fit(t_odo: ArrayLike, speed: ArrayLike, truth, lever_b=REAR_AXLE_LEVER_
     (s, the filter's ``odo_slip_s``), the offset and the rms left, and that rms split as
     ``white_m_s^2 + (sigma_per_speed v_x)^2`` (the tick quantisation, and the rolling
     radius's fluctuation with the bounce: :data:`SIGMA_PER_SPEED`).
+
+    ``v_x`` is the mean of the piecewise-linear speed through the recorded states: the
+    velocity path that the IMU truth describes (:mod:`bench.inertial`), so the INS's
+    too, and what the filter's odometer model predicts from. The wheel angles, like every
+    MuJoCo position, advance with each step's new velocity: half a physics step (1 ms at
+    2 ms) ahead of that path, which is ``a_x dt / 2`` more speed. The slip fitted here
+    holds it (seeds 1-5: 2.5-3.2 ms; 1.5-2.1 ms against the wheels' own discrete path).
     """
     from ins.attitude import dcm_from_quat
 
     t_odo, speed = np.asarray(t_odo, float), np.asarray(speed, float)
     C = dcm_from_quat(truth.q_nb)
     fwd = np.einsum("nji,nj->ni", C, truth.v_n)[:, 0] + np.cross(truth.omega_nb_b, lever_b)[:, 0]
-    cs = np.r_[0.0, np.cumsum(fwd)]
+    cs = np.r_[0.0, np.cumsum(0.5 * (fwd[1:] + fwd[:-1]))]  # trapezoid, state 0 to j
     k = np.round(t_odo / truth.dt).astype(int)
     step = max(1, int(round(float(np.median(np.diff(t_odo))) / truth.dt)))
-    # the wheels' travel from state k - step to state k: the speeds of steps k-step+1..k
-    ok = (k - step >= 0) & (k + 1 < cs.size)
-    vm = (cs[k[ok] + 1] - cs[k[ok] + 1 - step]) / step
+    # the mean speed from state k - step to state k
+    ok = (k - step >= 0) & (k < cs.size)
+    vm = (cs[k[ok]] - cs[k[ok] - step]) / step
     a = np.gradient(vm, step * truth.dt)
     z = speed[ok]
     mov = vm > 0.5

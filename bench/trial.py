@@ -330,8 +330,9 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # position NEES in band 0.75, final error 2.37 m on seeds 1-30).
         # The NHC slip: the rear contact's lateral velocity per omega_z v_x
         # (constraint_stats fits -0.011 s); the odometer slip: the driven rear wheels'
-        # extra speed per forward acceleration (odometer.slip_fit: 0.0015-0.0021 s on
-        # seeds 1-3).
+        # extra speed per forward acceleration against the IMU's velocity path, with the
+        # half physics step that MuJoCo's wheel angles run ahead of it (odometer.slip_fit:
+        # 2.5-3.2 ms on seeds 1-10, median 2.9 ms).
         "aid_config": AidConfig(
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
             zupt_sigma_m_s=0.0015,
@@ -339,7 +340,7 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
             nhc_sigma_per_speed=(0.0, 0.006),
             nhc_interval_s=0.4,
             nhc_slip_s=-0.011,
-            odo_slip_s=0.0018,
+            odo_slip_s=0.0029,
             estimate_scale_factors=scenario.nav.estimate_scale_factors,
             estimate_aid_params=scenario.nav.estimate_aid_params,
         )

@@ -132,7 +132,7 @@ class AidConfig:
     #: interval's end speeds), as :mod:`bench.odometer` makes them.
     odo_interval_mean: bool = True
     #: longitudinal slip of the driven wheels per forward acceleration, s: the odometer
-    #: reads ``v_x + odo_slip_s * a_x`` (the bench car: 0.0018 s; 0 = off)
+    #: reads ``v_x + odo_slip_s * a_x`` (the bench car: 0.0029 s; 0 = off)
     odo_slip_s: float = 0.0
     #: group delay of the IMU samples behind the aiding sensors, s (an anti-alias filter:
     #: the paper's 2nd-order 5 Hz Butterworth delays by sqrt(2)/(2 pi 5 Hz) = 45 ms); the

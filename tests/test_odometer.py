@@ -111,14 +111,20 @@ def test_slip_fit_recovers_the_slip_per_forward_acceleration():
     v = 2.0 + 1.5 * np.sin(2 * np.pi * t / 10.0)
     a = np.gradient(v, DT)
     x = np.cumsum(np.r_[0.0, v[1:] * DT])
-    theta = np.cumsum(np.r_[0.0, (v + slip * a)[1:] * DT]) / R
-    cfg = od.OdometerConfig(ticks_per_rev=100_000, radius_error_rel=0.0)
-    s = od.odometer_samples(t, np.column_stack([theta] * 4), R, cfg, seed=1)
+    w = v + slip * a
     n = t.size
     q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     truth = SimpleNamespace(dt=DT, q_nb=q, v_n=np.column_stack([v, 0 * v, 0 * v]),
                             omega_nb_b=np.zeros((n, 3)))  # fmt: skip
-    fit = od.slip_fit(s.t, s.speed, truth)
-    assert fit["slip_s"] == pytest.approx(slip, rel=0.02)
-    assert abs(fit["scale_error"]) < 1e-3 and fit["rms_m_s"] < 2e-3
+    cfg = od.OdometerConfig(ticks_per_rev=100_000, radius_error_rel=0.0)
+    # The fit's reference is the speed's piecewise-linear path through the states (the
+    # IMU's): wheels that follow it read the slip alone; wheels that advance with each
+    # step's new speed, as MuJoCo's positions do, read half a step of a_x more.
+    for theta, expected in ((np.r_[0.0, np.cumsum(0.5 * (w[1:] + w[:-1]) * DT)] / R, slip),
+                            (np.r_[0.0, np.cumsum(w[1:] * DT)] / R, slip + DT / 2)):  # fmt: skip
+        s = od.odometer_samples(t, np.column_stack([theta] * 4), R, cfg, seed=1)
+        fit = od.slip_fit(s.t, s.speed, truth)
+        assert fit["slip_s"] == pytest.approx(expected, rel=0.02)
+        assert abs(fit["scale_error"]) < 1e-3 and fit["rms_m_s"] < 2e-3
+    assert DT / 2 > 0.1 * slip  # the two differ by more than the tolerance
     assert x[-1] > 60  # the run covers ground
