@@ -89,13 +89,17 @@ def fit_warmup(t: ArrayLike, e: ArrayLike) -> WarmupFit:
     c1, c2, tau = _start(t, e)
     scale = max(float(np.std(e)), float(np.max(np.abs(e))), 1e-300)
 
+    # On a record with no warm-up to see, the LM steps may try a ln tau so large that
+    # exp overflows: tau = inf is the flat limit the model has there, so say nothing.
     def resid(p: Array) -> Array:
-        return (warmup(t, p[0], p[1], np.exp(p[2])) - e) / scale
+        with np.errstate(over="ignore"):
+            return (warmup(t, p[0], p[1], np.exp(p[2])) - e) / scale
 
     def jac(p: Array) -> Array:
-        tau_ = np.exp(p[2])
-        x = np.exp(-t / tau_)
-        return np.column_stack([1.0 - x, np.ones_like(t), -p[0] * x * t / tau_]) / scale
+        with np.errstate(over="ignore"):
+            tau_ = np.exp(p[2])
+            x = np.exp(-t / tau_)
+            return np.column_stack([1.0 - x, np.ones_like(t), -p[0] * x * t / tau_]) / scale
 
     p0 = np.array([c1, c2, np.log(tau)])
     sol = least_squares(resid, p0, jac=jac, method="lm", x_scale="jac")

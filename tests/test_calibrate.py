@@ -56,6 +56,22 @@ def test_short_record_reports_large_errors_instead_of_failing():
     assert (f.c1, f.c2, f.tau) == pytest.approx((0.02, 0.01, 30.0), rel=1e-7)
 
 
+def test_a_record_without_warm_up_fits_without_warnings():
+    # 15 s of a flat, A/D-quantised bias: the LM steps once tried a ln tau whose exp
+    # overflowed, and a RuntimeWarning reached the user's terminal (seen on the bench's
+    # seed 78). tau = inf is the model's flat limit: the fit stays unresolved, silently.
+    import warnings
+
+    t = np.arange(301) / RATE_HZ
+    q = 0.00162213
+    e = np.round((0.0098 + 0.0018 * np.random.default_rng(140).standard_normal(t.size)) / q) * q
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        f = cal.fit_warmup(t, e)
+    assert not f.resolved and np.isfinite(f.rms)
+    assert abs(f(t).mean() - e.mean()) < 3 * e.std() / np.sqrt(t.size)
+
+
 def test_calibrate_static_removes_gravity_and_earth_rate_then_compensates():
     rpy = np.array([0.02, -0.01, 0.7])
     c_bn = att.dcm_from_euler(*rpy).T
