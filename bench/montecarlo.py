@@ -230,8 +230,47 @@ def _updates_summary(per_seed: list[Any]) -> dict[str, Any]:
     return out
 
 
+def paired_differences(
+    results: list[dict[str, Any]], key: str = "final_error_m"
+) -> dict[str, dict[str, Any]]:
+    """Each aid set (after the first, in run order) against the one before it, seed by seed.
+
+    Per aid set: ``against`` (the previous aid set), the mean and standard error of the
+    metric ``key`` less the previous one's over the seeds that have both, how many of them
+    it is smaller on, and their count ``n``. A median over a few seeds can order two aid
+    sets either way when they differ by less than the spread (the 10 seeds' medians of
+    zupt and zupt+nhc did); the paired difference says how sure the order is.
+    """
+    if not results:
+        return {}
+    names = list(results[0]["aids"])
+    out: dict[str, dict[str, Any]] = {}
+    for prev, cur in zip(names, names[1:], strict=False):
+        d = np.array(
+            [
+                r["aids"][cur]["metrics"][key] - r["aids"][prev]["metrics"][key]
+                for r in results
+                if r["aids"][cur]["metrics"].get(key) is not None
+                and r["aids"][prev]["metrics"].get(key) is not None
+            ],
+            dtype=float,
+        )
+        n = int(d.size)
+        out[cur] = {
+            "against": prev,
+            "mean": float(d.mean()) if n else float("nan"),
+            "se": float(d.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan"),
+            "smaller": int(np.sum(d < 0)),
+            "n": n,
+        }
+    return out
+
+
 def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
-    """Medians of the metrics per aid set and, where recorded, NEES/NIS band fractions."""
+    """Medians of the metrics per aid set and, where recorded, NEES/NIS band fractions.
+
+    ``paired`` holds :func:`paired_differences` of the final error and of the 2drms.
+    """
     keys = ("twodrms_m", "final_error_m", "drift_pct", "predicted_twodrms_m", "max_error_m")
     out: dict[str, Any] = {"seeds": [r["seed"] for r in results], "aids": {}}
     for aids in results[0]["aids"]:
@@ -261,4 +300,5 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
                                        "band_fraction": band_fraction(vals, dim, len(per), p)}
             summ["consistency"] = cons
         out["aids"][aids] = summ
+    out["paired"] = {k: paired_differences(results, k) for k in ("final_error_m", "twodrms_m")}
     return out

@@ -45,6 +45,13 @@ def _fmt(v: Any, digits: int = 3) -> str:
     return "-" if v is None else f"{v:.{digits}f}"
 
 
+def paired_cell(p: dict[str, Any] | None) -> str:
+    """``bench.montecarlo.paired_differences`` entry as ``-0.28 +- 0.22 (33/60)``; ``-`` if none."""
+    if not p or not p.get("n"):
+        return "-"
+    return f"{p['mean']:+.3f} +- {_fmt(p['se'])} ({p['smaller']}/{p['n']})"
+
+
 def updates_table(aids: dict[str, Any]) -> list[str]:
     """Markdown lines: per aid set and aid, what its updates did over the seeds.
 
@@ -99,14 +106,22 @@ def make_report(out: Path, seeds: int = 10, consistency_seeds: int = 0) -> dict[
         "",
         "## Aid sets on `triangle-3-stops`, `paper` profile",
         "",
-        "| aid set | 2drms, m | final error, m | drift, % | filter's own 2drms, m |",
-        "|---|---|---|---|---|",
+        "| aid set | 2drms, m | final error, m | drift, % | filter's own 2drms, m "
+        "| final error less the row above's, m |",
+        "|---|---|---|---|---|---|",
     ]
     for a, v in tri["aids"].items():
         lines.append(
             f"| {a} | {_fmt(v['median_twodrms_m'])} | {_fmt(v['median_final_error_m'])} | "
-            f"{_fmt(v.get('median_drift_pct'))} | {_fmt(v.get('median_predicted_twodrms_m'))} |"
+            f"{_fmt(v.get('median_drift_pct'))} | {_fmt(v.get('median_predicted_twodrms_m'))} "
+            f"| {paired_cell(tri.get('paired', {}).get('final_error_m', {}).get(a))} |"
         )
+    lines += [
+        "",
+        "The last column pairs the seeds: the mean and standard error of each seed's final",
+        "error less the row above's, and on how many seeds it is smaller. A median over a few",
+        "seeds orders two aid sets either way when they differ by less than that spread.",
+    ]
     lines += [
         "",
         "## What each aid's updates do to the heading (`triangle-3-stops`, `paper` profile)",

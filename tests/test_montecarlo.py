@@ -1,6 +1,7 @@
 """The Monte Carlo's consistency metrics: the rotation-consistent velocity error."""
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 from bench.montecarlo import rotation_consistent_velocity
@@ -42,3 +43,28 @@ def test_the_rotation_consistent_error_is_the_additive_one_to_first_order():
         ev, _ = rotation_consistent_velocity(X_HAT[3:6], truth[3:6], e, np.eye(15))
         first = e[3:6] + e[8] * np.array([-X_HAT[4], X_HAT[3], 0.0])
         assert np.linalg.norm(ev - first) < 10 * scale**2 * np.linalg.norm(X_HAT[3:6])
+
+
+def test_paired_differences_against_the_aid_set_before():
+    from bench.montecarlo import paired_differences, summarise
+
+    rng = np.random.default_rng(5)
+    a = rng.uniform(1.0, 3.0, 40)
+    b = a - 0.2 + rng.normal(0.0, 0.1, 40)  # b is 0.2 m better, seed by seed
+    results = [
+        {"seed": i, "aids": {"zupt": {"metrics": {"final_error_m": float(x), "twodrms_m": 1.0}},
+                             "zupt+nhc": {"metrics": {"final_error_m": float(y),
+                                                      "twodrms_m": None}}}}  # fmt: skip
+        for i, (x, y) in enumerate(zip(a, b, strict=True))
+    ]
+    p = paired_differences(results)
+    d = b - a
+    assert list(p) == ["zupt+nhc"] and p["zupt+nhc"]["against"] == "zupt"
+    assert p["zupt+nhc"]["mean"] == pytest.approx(d.mean(), rel=1e-12)
+    assert p["zupt+nhc"]["se"] == pytest.approx(d.std(ddof=1) / np.sqrt(40), rel=1e-12)
+    assert p["zupt+nhc"]["smaller"] == int(np.sum(d < 0)) and p["zupt+nhc"]["n"] == 40
+    assert abs(p["zupt+nhc"]["mean"] + 0.2) < 3 * p["zupt+nhc"]["se"]
+    # a metric one aid set lacks leaves no pairs; the summary carries both metrics
+    assert paired_differences(results, "twodrms_m")["zupt+nhc"]["n"] == 0
+    s = summarise(results)
+    assert s["paired"]["final_error_m"] == p
