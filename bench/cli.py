@@ -149,6 +149,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="Monte Carlo tables of results/report.md (aids x grades)")
     p.add_argument("--seeds", type=int, default=10, help="seeds per table (default: %(default)s)")
     p.add_argument("--consistency-seeds", type=int, default=0, help="NEES/NIS seeds (0: skip)")
+    p.add_argument(
+        "--ordering-seeds", type=int, default=0,
+        help="seeds of the aid-set ordering with paired differences (0: skip)",
+    )  # fmt: skip
     p.add_argument("--out", default="results", help="output directory (default: %(default)s)")
     p.set_defaults(func=_cmd_report)
 
@@ -255,9 +259,13 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from bench import report
 
-    if args.seeds < 1 or args.consistency_seeds < 0:
-        raise UsageError(f"--seeds = {args.seeds}: expected >= 1; --consistency-seeds >= 0")
-    report.make_report(Path(args.out), args.seeds, args.consistency_seeds)
+    if args.seeds < 1:
+        raise UsageError(f"--seeds = {args.seeds}: expected an integer >= 1")
+    for flag, v in (("--consistency-seeds", args.consistency_seeds),
+                    ("--ordering-seeds", args.ordering_seeds)):  # fmt: skip
+        if v < 0:
+            raise UsageError(f"{flag} = {v}: expected an integer >= 0 (0: skip)")
+    report.make_report(Path(args.out), args.seeds, args.consistency_seeds, args.ordering_seeds)
     sys.stderr.write(f"{Path(args.out) / 'report.md'}\n")
     return 0
 

@@ -76,8 +76,18 @@ def updates_table(aids: dict[str, Any]) -> list[str]:
     return lines
 
 
-def make_report(out: Path, seeds: int = 10, consistency_seeds: int = 0) -> dict[str, Any]:
-    """Run the Monte Carlo sets, write ``out/report.md`` and ``out/report.json``."""
+#: the issue's ordering: each aid set should end closer to the mark than the one before
+ORDERING_AIDS = ("none", "zupt", "zupt+nhc", "zupt+nhc+odo")
+
+
+def make_report(
+    out: Path, seeds: int = 10, consistency_seeds: int = 0, ordering_seeds: int = 0
+) -> dict[str, Any]:
+    """Run the Monte Carlo sets, write ``out/report.md`` and ``out/report.json``.
+
+    ``ordering_seeds`` > 0 adds the ordering of :data:`ORDERING_AIDS` over that many seeds
+    with the paired differences (a 10-seed median cannot resolve it: see the section).
+    """
     out = Path(out)
     work = out / "mc"
     data: dict[str, Any] = {"seeds": seeds}
@@ -177,6 +187,29 @@ def make_report(out: Path, seeds: int = 10, consistency_seeds: int = 0) -> dict[
         for k, v in c.items():
             lines.append(f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['band_fraction'], 3)} |")
         lines += ["", figure_note]
+    if ordering_seeds:
+        ordr = _mc("triangle-3-stops", ordering_seeds, ORDERING_AIDS, [], work / "ordering")
+        data["ordering"] = ordr
+        paired = ordr["paired"]["final_error_m"]
+        lines += [
+            "",
+            f"## Ordering over {ordering_seeds} seeds (`triangle-3-stops`, `paper` profile)",
+            "",
+            "| aid set | 2drms, m | final error, m | final error less the row above's, m |",
+            "|---|---|---|---|",
+        ]
+        for a, v in ordr["aids"].items():
+            lines.append(
+                f"| {a} | {_fmt(v['median_twodrms_m'])} | {_fmt(v['median_final_error_m'])} "
+                f"| {paired_cell(paired.get(a))} |"
+            )
+        lines += [
+            "",
+            "Medians over seeds 1..N and, seed by seed, the mean and standard error of each",
+            "final error less the row above's (seeds smaller / seeds). The seeds' final errors",
+            "spread far more than the aid sets differ, so a median over ten of them orders",
+            "them either way.",
+        ]
     write_json(out / "report.json", data)
     write_text(out / "report.md", "\n".join(lines) + "\n")
     return data

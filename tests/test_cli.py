@@ -174,6 +174,8 @@ def test_aided_nav_after_unusable_gyrocompass_is_refused(static_trial, tmp_path,
         (["trial", "--sensor", "no-such-profile"], "profile"),
         (["drive", "--seed", "-1"], "seed"),
         (["drive", "--set", "nonsense"], "--set"),
+        (["report", "--ordering-seeds", "-3"], "--ordering-seeds"),
+        (["report", "--seeds", "0"], "--seeds"),
     ],
 )
 def test_bad_input_gets_one_line_and_exit_2(args, needle, capsys):

@@ -6,9 +6,10 @@ from bench.cli import main
 
 
 def test_report_writes_every_table(tmp_path):
-    assert main(["report", "--seeds", "1", "--out", str(tmp_path)]) == 0
+    assert main(["report", "--seeds", "1", "--ordering-seeds", "2", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "report.md").read_text()
-    for heading in ("static 60 s case", "Aid sets on", "do to the heading", "by sensor grade"):
+    for heading in ("static 60 s case", "Aid sets on", "do to the heading", "by sensor grade",
+                    "Ordering over 2 seeds"):  # fmt: skip
         assert heading in text
     data = json.loads((tmp_path / "report.json").read_text())
     assert set(data["grades"]) == {"paper", "bmi088", "hg4930"}
@@ -19,6 +20,9 @@ def test_report_writes_every_table(tmp_path):
     assert upd["velocity"]["heading_change_deg_rms"] == 0.0  # the stops never turn it
     assert upd["odometer"]["median_position_change_m"] > 0.0
     assert "updates" not in data["triangle-3-stops"]["aids"]["none"]  # no filter, no updates
+    paired = data["ordering"]["paired"]["final_error_m"]
+    assert list(paired) == ["zupt", "zupt+nhc", "zupt+nhc+odo"] and paired["zupt"]["n"] == 2
+    assert paired["zupt"]["smaller"] == 2  # free inertial is kilometres off on every seed
 
 
 def test_perf_quick_writes_the_benchmarks(tmp_path):
