@@ -94,7 +94,10 @@ def make_report(
     lines = [
         "# insbench: measured results",
         "",
-        f"Medians over seeds 1..{seeds}; regenerate with `insbench report --seeds {seeds}`.",
+        f"Medians over seeds 1..{seeds}; regenerate with `insbench report --seeds {seeds}"
+        + (f" --consistency-seeds {consistency_seeds}" if consistency_seeds else "")
+        + (f" --ordering-seeds {ordering_seeds}" if ordering_seeds else "")
+        + "`.",
         "",
     ]
     static = _mc("static-60", seeds, ("none", "paper", "zupt"), [], work / "static-60")
