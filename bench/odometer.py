@@ -231,7 +231,8 @@ def slip_fit(t_odo: ArrayLike, speed: ArrayLike, truth, lever_b=REAR_AXLE_LEVER_
     too, and what the filter's odometer model predicts from. The wheel angles, like every
     MuJoCo position, advance with each step's new velocity: half a physics step (1 ms at
     2 ms) ahead of that path, which is ``a_x dt / 2`` more speed. The slip fitted here
-    holds it (seeds 1-5: 2.5-3.2 ms; 1.5-2.1 ms against the wheels' own discrete path).
+    holds it (seeds 1-10: 2.5-3.2 ms, median 2.9 ms; seeds 1-5 against the wheels' own
+    discrete path: 1.5-2.1 ms).
     """
     from ins.attitude import dcm_from_quat
 
