@@ -296,22 +296,11 @@ def _cmd_mc(args: argparse.Namespace) -> int:
     summary = montecarlo.summarise(results)
     summary["scenario"] = scenario.name
     write_json(out / "summary.json", summary)
-    from bench.report import paired_cell
+    from bench.report import aid_table, updates_table
 
-    paired = summary["paired"]["final_error_m"]
-    lines = [
-        "| aids | 2drms, m | final error, m | drift, % | final error less the row above's, m |",
-        "|---|---|---|---|---|",
-    ]
-    for a, v in summary["aids"].items():
-        lines.append(
-            f"| {a} | {v['median_twodrms_m']:.3f} | {v['median_final_error_m']:.3f} | "
-            f"{v.get('median_drift_pct', float('nan')):.3f} | {paired_cell(paired.get(a))} |"
-        )
+    lines = aid_table(summary, ("twodrms", "final", "drift"))
     lines += ["", "(last column, seed by seed: mean +- standard error (seeds smaller/seeds))"]
     if any("updates" in v for v in summary["aids"].values()):
-        from bench.report import updates_table
-
         lines += ["", "What each aid's updates did:", "", *updates_table(summary["aids"])]
     title = f"{scenario.name}, {scenario.sensor.profile} profile: medians over {len(seeds)} seeds"
     write_text(out / "summary.md", title + "\n\n" + "\n".join(lines) + "\n")

@@ -52,6 +52,33 @@ def paired_cell(p: dict[str, Any] | None) -> str:
     return f"{p['mean']:+.3f} +- {_fmt(p['se'])} ({p['smaller']}/{p['n']})"
 
 
+#: columns of :func:`aid_table`: header and the key of ``bench.montecarlo.summarise``
+AID_COLUMNS = {
+    "twodrms": ("2drms, m", "median_twodrms_m"),
+    "final": ("final error, m", "median_final_error_m"),
+    "drift": ("drift, %", "median_drift_pct"),
+    "predicted": ("filter's own 2drms, m", "median_predicted_twodrms_m"),
+}
+
+
+def aid_table(summary: dict[str, Any], columns: tuple[str, ...]) -> list[str]:
+    """Markdown lines: a row per aid set of ``summarise(...)`` with the columns named.
+
+    ``columns`` are :data:`AID_COLUMNS` keys; the last column is the final error less the
+    row above's, paired (:func:`paired_cell`).
+    """
+    paired = summary["paired"]["final_error_m"]
+    heads = [AID_COLUMNS[c][0] for c in columns]
+    lines = [
+        "| aid set | " + " | ".join(heads) + " | final error less the row above's, m |",
+        "|---|" + "---|" * (len(columns) + 1),
+    ]
+    for a, v in summary["aids"].items():
+        cells = [_fmt(v.get(AID_COLUMNS[c][1])) for c in columns]
+        lines.append(f"| {a} | " + " | ".join(cells) + f" | {paired_cell(paired.get(a))} |")
+    return lines
+
+
 def updates_table(aids: dict[str, Any]) -> list[str]:
     """Markdown lines: per aid set and aid, what its updates did over the seeds.
 
@@ -119,16 +146,8 @@ def make_report(
         "",
         "## Aid sets on `triangle-3-stops`, `paper` profile",
         "",
-        "| aid set | 2drms, m | final error, m | drift, % | filter's own 2drms, m "
-        "| final error less the row above's, m |",
-        "|---|---|---|---|---|---|",
+        *aid_table(tri, ("twodrms", "final", "drift", "predicted")),
     ]
-    for a, v in tri["aids"].items():
-        lines.append(
-            f"| {a} | {_fmt(v['median_twodrms_m'])} | {_fmt(v['median_final_error_m'])} | "
-            f"{_fmt(v.get('median_drift_pct'))} | {_fmt(v.get('median_predicted_twodrms_m'))} "
-            f"| {paired_cell(tri.get('paired', {}).get('final_error_m', {}).get(a))} |"
-        )
     lines += [
         "",
         "The last column pairs the seeds: the mean and standard error of each seed's final",
@@ -193,19 +212,12 @@ def make_report(
     if ordering_seeds:
         ordr = _mc("triangle-3-stops", ordering_seeds, ORDERING_AIDS, [], work / "ordering")
         data["ordering"] = ordr
-        paired = ordr["paired"]["final_error_m"]
         lines += [
             "",
             f"## Ordering over {ordering_seeds} seeds (`triangle-3-stops`, `paper` profile)",
             "",
-            "| aid set | 2drms, m | final error, m | final error less the row above's, m |",
-            "|---|---|---|---|",
+            *aid_table(ordr, ("twodrms", "final")),
         ]
-        for a, v in ordr["aids"].items():
-            lines.append(
-                f"| {a} | {_fmt(v['median_twodrms_m'])} | {_fmt(v['median_final_error_m'])} "
-                f"| {paired_cell(paired.get(a))} |"
-            )
         lines += [
             "",
             "Medians over seeds 1..N and, seed by seed, the mean and standard error of each",
