@@ -10,12 +10,12 @@ add spurious sideways contacts at its cell edges). Gravity is the WGS-84 normal 
 site (:func:`ins.earth.gravity`).
 
 Recording: between control updates MuJoCo runs in C through ``mujoco.rollout`` with
-constant ``ctrl``, writing the post-step states and the sensordata straight into
-preallocated arrays; ``qacc_warmstart`` is carried from chunk to chunk, so the record is
-bit-identical to a plain ``mj_step`` loop. Rollout's state rows are post-step states and its
-sensordata rows are computed at the start of each step, so truth sample k (state at
-``t = k * dt``) takes its sensors from row k of step k. The MuJoCo data is therefore always
-one step ahead of the last recorded sample.
+constant ``ctrl`` (passed as its ``control``), writing the post-step states and the
+sensordata straight into preallocated arrays; ``qacc_warmstart`` is carried from chunk to
+chunk, so the record is bit-identical to a plain ``mj_step`` loop. Rollout's state rows are
+post-step states and its sensordata rows are computed at the start of each step, so truth
+sample k (state at ``t = k * dt``) takes its sensors from row k of step k. The MuJoCo data
+is therefore always one step ahead of the last recorded sample.
 """
 
 from __future__ import annotations
@@ -191,6 +191,10 @@ class DriveSim:
         self._models, self._datas = [m], [self.data]
         self._rollout = mujoco.rollout.Rollout(nthread=0)
         self._warm = np.zeros((1, m.nv))
+        # The controls of one chunk, passed to rollout explicitly: rollout sets ctrl from its
+        # ``control`` argument at every step, and without one MuJoCo 4.1+ steps with zeros
+        # (4.0 kept ``data.ctrl``).
+        self._ctrl = np.zeros((1, self.control_every, m.nu))
         self._n = 0
         self._cap = 0
         self._state = np.empty((1, self.car.nstate))
@@ -235,11 +239,12 @@ class DriveSim:
                 self._control(k)
             n = min(every - k % every, target - k)
             self._warm[0] = data.qacc_warmstart
+            self._ctrl[0, :n] = data.ctrl
             self._rollout.rollout(
                 self._models,
                 self._datas,
                 self._state[k : k + 1],
-                None,
+                self._ctrl[:, :n],
                 control_spec=_CTRL,
                 skip_checks=True,
                 nstep=n,
