@@ -106,17 +106,21 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
 
 
 def fingerprint(scenario: Any) -> str:
-    """Short hash of what a seed's result depends on: the scenario and the code.
+    """Short hash of what a seed's result depends on: the scenario, the code, the libraries.
 
-    The scenario as TOML, the sensor profile's file, and the sources of ``ins``, ``bench``
-    and ``models``: a resumed run reuses a stored seed only when all of them are unchanged.
+    The scenario as TOML, the sensor profile's file, the sources of ``ins``, ``bench`` and
+    ``models``, and the versions of Python, MuJoCo, numpy, scipy and numba
+    (:func:`bench.versions.versions`): a resumed run reuses a stored seed only when all of
+    them are unchanged.
     """
     import hashlib
 
     from bench.config import dumps_toml, to_dict
     from bench.sensors.profile import profile_path
+    from bench.versions import versions
 
     h = hashlib.sha256(dumps_toml(to_dict(scenario)).encode())
+    h.update(json.dumps(versions(), sort_keys=True).encode())
     prof = profile_path(scenario.sensor.profile)
     if prof is not None:
         h.update(prof.read_bytes())

@@ -79,18 +79,10 @@ def filter_rate(quick: bool) -> dict[str, Any]:
 
 def run(out: Path, quick: bool = False) -> dict[str, Any]:
     """Run every benchmark and write ``out`` (JSON) atomically."""
-    import mujoco
-    import numba
+    from bench.versions import versions
 
     result: dict[str, Any] = {
-        "machine": {
-            "python": platform.python_version(),
-            "platform": platform.platform(),
-            "cpus": os.cpu_count(),
-            "mujoco": mujoco.__version__,
-            "numpy": np.__version__,
-            "numba": numba.__version__,
-        },
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), **versions()},
         "quick": quick,
         "drive": drive_rate(quick),
         "trial": trial_rate(quick),

@@ -115,9 +115,12 @@ def make_report(
     ``ordering_seeds`` > 0 adds the ordering of :data:`ORDERING_AIDS` over that many seeds
     with the paired differences (a 10-seed median cannot resolve it: see the section).
     """
+    from bench.versions import versions
+
     out = Path(out)
     work = out / "mc"
-    data: dict[str, Any] = {"seeds": seeds}
+    ver = versions()
+    data: dict[str, Any] = {"seeds": seeds, "versions": ver}
     lines = [
         "# insbench: measured results",
         "",
@@ -125,6 +128,8 @@ def make_report(
         + (f" --consistency-seeds {consistency_seeds}" if consistency_seeds else "")
         + (f" --ordering-seeds {ordering_seeds}" if ordering_seeds else "")
         + "`.",
+        "Made with " + ", ".join(f"{k} {v}" for k, v in ver.items())
+        + ": a seed reproduces its numbers bit for bit on these versions.",
         "",
     ]
     static = _mc("static-60", seeds, ("none", "paper", "zupt"), [], work / "static-60")

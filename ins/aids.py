@@ -187,7 +187,9 @@ class MarkData:
     lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: IMU to the point that passes it
 
 
-def sample_index(t_samples: ArrayLike, t_meas: ArrayLike, tol: float) -> tuple[Array, Array]:
+def sample_index(
+    t_samples: ArrayLike, t_meas: ArrayLike, tol: float
+) -> tuple[NDArray[np.bool_], NDArray[np.intp]]:
     """``(kept, index)``: which measurements lie within ``tol`` of a sample, and its index."""
     ts = np.asarray(t_samples, float)
     tm = np.asarray(t_meas, float).reshape(-1)

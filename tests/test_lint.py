@@ -1,6 +1,6 @@
 """The lint (ruff, with pydocstyle rules) and the type check (mypy on ins/) stay clean."""
 
-import shutil
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -10,10 +10,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.skipif(shutil.which("ruff") is None, reason="ruff is in the [test] extra")
+@pytest.mark.skipif(importlib.util.find_spec("ruff") is None, reason="ruff is in the [test] extra")
 def test_ruff_is_clean():
     p = subprocess.run(
-        ["ruff", "check", "--output-format", "concise", "."],
+        [sys.executable, "-m", "ruff", "check", "--output-format", "concise", "."],
         cwd=ROOT,
         capture_output=True,
         text=True,

@@ -68,3 +68,19 @@ def test_paired_differences_against_the_aid_set_before():
     assert paired_differences(results, "twodrms_m")["zupt+nhc"]["n"] == 0
     s = summarise(results)
     assert s["paired"]["final_error_m"] == p
+
+
+def test_the_fingerprint_changes_with_the_mujoco_version(monkeypatch):
+    """A stored seed made on another MuJoCo (or numpy, numba, ...) is not reused."""
+    from importlib import metadata
+
+    from bench import montecarlo, versions
+    from bench.scenario import load_scenario
+
+    scenario = load_scenario("static-60")
+    ours = versions.versions()
+    assert ours["mujoco"] == metadata.version("mujoco") != "absent"
+    before = montecarlo.fingerprint(scenario)
+    assert montecarlo.fingerprint(scenario) == before
+    monkeypatch.setattr(versions, "versions", lambda: {**ours, "mujoco": "0.0.0"})
+    assert montecarlo.fingerprint(scenario) != before
