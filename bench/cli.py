@@ -13,9 +13,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from bench.config import ConfigError
+from bench.config import BenchFailure, ConfigError
 
 EXIT_USAGE = 2
+EXIT_FAILURE = 1  #: a run that could not give a valid result (bench.config.BenchFailure)
 
 
 class UsageError(Exception):
@@ -334,6 +335,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, UsageError, ValueError, FileNotFoundError) as exc:
         sys.stderr.write(f"insbench {args.command}: error: {exc}\n")
         return EXIT_USAGE
+    except BenchFailure as exc:
+        sys.stderr.write(f"insbench {args.command}: failed: {exc}\n")
+        return EXIT_FAILURE
     except KeyboardInterrupt:
         sys.stderr.write("insbench: interrupted\n")
         return 130

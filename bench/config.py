@@ -23,6 +23,13 @@ from typing import Any, TypeVar
 T = TypeVar("T")
 
 
+class BenchFailure(RuntimeError):
+    """A run that could not give a valid result (the physics diverged, the car did not drive).
+
+    Not the user's input: the CLI prints it as one line and exits with code 1.
+    """
+
+
 class ConfigError(ValueError):
     """A configuration value is missing, unknown, malformed or out of range."""
 

@@ -31,6 +31,7 @@ import numpy as np
 import models
 from bench import surface
 from bench.car import WHEELS, Car
+from bench.config import BenchFailure
 from bench.course import Course
 from bench.driver import Driver, SpeedProfile
 from bench.scenario import Scenario
@@ -49,12 +50,44 @@ _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 _CTRL = int(mujoco.mjtState.mjSTATE_CTRL)
 
 
-class SimulationDiverged(RuntimeError):
+class SimulationDiverged(BenchFailure):
     """The physics went unstable: names the body and the simulated time."""
 
     def __init__(self, body: str, time_s: float, detail: str):
         self.body, self.time_s, self.detail = body, time_s, detail
         super().__init__(f"simulation diverged at t = {time_s:.3f} s in body '{body}': {detail}")
+
+
+class DriveFailed(BenchFailure):
+    """The car did not drive its course: the driven distance is far short of the plan."""
+
+    def __init__(self, driven_m: float, planned_m: float):
+        self.driven_m, self.planned_m = driven_m, planned_m
+        super().__init__(
+            f"the car drove {driven_m:.2f} m of the planned {planned_m:.2f} m: the driver's "
+            f"commands did not reach the physics (MuJoCo {mujoco.__version__})"
+        )
+
+
+#: a drive that covers less than this share of its planned distance has failed (the IMU's
+#: path is longer than the plan on tight corners, up to 8 % on 2 m ones, never shorter by
+#: much: triangle-3 drives 285.87 m of 286.04 m)
+MIN_DRIVEN_SHARE = 0.5
+
+
+def check_driven(truth: Truth, planned_m: float) -> float:
+    """Driven horizontal distance of the IMU (m, 0.1 s steps); :class:`DriveFailed` if short.
+
+    A car that stands still while the driver commands it to go (as on MuJoCo 4.1+ with a
+    rollout that was given no ``control``) would otherwise give a run that looks perfect.
+    """
+    step = max(1, int(round(0.1 / truth.dt)))
+    lat, lon = truth.lla[::step, 0], truth.lla[::step, 1]
+    r = earth.A  # a sphere is close enough for a plausibility check
+    driven = float(np.hypot(np.diff(lat) * r, np.diff(lon) * r * np.cos(lat[1:])).sum())
+    if planned_m > 1.0 and driven < MIN_DRIVEN_SHARE * planned_m:
+        raise DriveFailed(driven, planned_m)
+    return driven
 
 
 def site_gravity(scenario: Scenario) -> float:
@@ -334,7 +367,9 @@ def simulate(
         sim.advance_steps(min(chunk, total - sim.n_samples))
         if progress is not None:
             progress(sim.n_samples / total)
-    return sim.truth()
+    truth = sim.truth()
+    check_driven(truth, float(sim.profile.s[-1]))
+    return truth
 
 
 def measure_speed(scenario: Scenario, seed: int) -> dict[str, float]:

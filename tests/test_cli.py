@@ -423,3 +423,16 @@ def test_bad_imu_delay_is_a_one_line_error(static_trial, tmp_path, capsys, delay
     assert main(args) == 2
     err = capsys.readouterr().err
     assert "--imu-delay-s" in err and err.count("\n") == 1
+
+
+def test_a_failed_drive_is_one_line_and_exit_1(tmp_path, monkeypatch, capsys):
+    from bench.car import Car
+
+    monkeypatch.setattr(Car, "set_controls", lambda self, data, sl, sr, drive: None)
+    short = ["course.side_m=20", "course.corner_radius_m=2", "drive.laps=1"]
+    sets = [x for s in short for x in ("--set", s)]
+    assert main(["drive", "--scenario", "triangle-3", *sets, "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert "the car drove" in err and "planned" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "truth.csv").exists()

@@ -134,3 +134,20 @@ def test_measure_speed_replays_the_drive_bit_for_bit(short):
     assert r["replay_identical"] == 1.0
     assert r["steps"] * 0.002 == pytest.approx(r["sim_time_s"])
     assert r["rtf"] > 0 and r["floor_rtf"] > 0 and r["floor_fraction"] > 0
+
+
+def test_a_drive_covers_its_planned_distance(short):
+    truth = sim.simulate(short, 1)
+    planned = float(sim.SpeedProfile(sim.Course(short.course), short.drive).s[-1])
+    driven = sim.check_driven(truth, planned)
+    # the IMU rides 1.25 m ahead of the rear axle: on 2 m corners its path is a little longer
+    assert planned < driven < 1.15 * planned
+
+
+def test_a_car_whose_commands_never_reach_it_fails_the_run(short, monkeypatch):
+    """As on MuJoCo 4.1+ with a rollout given no control: the car stands, the run must fail."""
+    monkeypatch.setattr(Car, "set_controls", lambda self, data, sl, sr, drive: None)
+    with pytest.raises(sim.DriveFailed) as exc:
+        sim.simulate(short, 1)
+    assert exc.value.driven_m < 0.1 * exc.value.planned_m
+    assert exc.value.planned_m > 40.0
