@@ -64,8 +64,9 @@ class DriveFailed(BenchFailure):
     def __init__(self, driven_m: float, planned_m: float):
         self.driven_m, self.planned_m = driven_m, planned_m
         super().__init__(
-            f"the car drove {driven_m:.2f} m of the planned {planned_m:.2f} m: the driver's "
-            f"commands did not reach the physics (MuJoCo {mujoco.__version__})"
+            f"the car drove {driven_m:.2f} m of the planned {planned_m:.2f} m (MuJoCo "
+            f"{mujoco.__version__}); a car that stands still usually means that the driver's "
+            "commands did not reach the physics"
         )
 
 
