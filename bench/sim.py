@@ -36,7 +36,7 @@ from bench.course import Course
 from bench.driver import Driver, SpeedProfile
 from bench.scenario import Scenario
 from bench.truth import Truth, make_truth
-from ins import earth
+from ins import earth, scoring
 
 #: Margin of ground around the course, m.
 GROUND_MARGIN = 8.0
@@ -71,21 +71,23 @@ class DriveFailed(BenchFailure):
 
 
 #: a drive that covers less than this share of its planned distance has failed (the IMU's
-#: path is longer than the plan on tight corners, up to 8 % on 2 m ones, never shorter by
-#: much: triangle-3 drives 285.87 m of 286.04 m)
+#: path is longer than the plan on tight corners, 8 % on 2 m ones, never shorter by much:
+#: triangle-3 drives 285.62 m of 286.04 m)
 MIN_DRIVEN_SHARE = 0.5
 
 
 def check_driven(truth: Truth, planned_m: float) -> float:
-    """Driven horizontal distance of the IMU (m, 0.1 s steps); :class:`DriveFailed` if short.
+    """Driven horizontal distance of the IMU (m, ``ins.scoring.truth_distance`` at 0.1 s steps).
+
+    Raises :class:`DriveFailed` if it is short of ``MIN_DRIVEN_SHARE`` of ``planned_m``.
 
     A car that stands still while the driver commands it to go (as on MuJoCo 4.1+ with a
     rollout that was given no ``control``) would otherwise give a run that looks perfect.
     """
     step = max(1, int(round(0.1 / truth.dt)))
-    lat, lon = truth.lla[::step, 0], truth.lla[::step, 1]
-    r = earth.A  # a sphere is close enough for a plausibility check
-    driven = float(np.hypot(np.diff(lat) * r, np.diff(lon) * r * np.cos(lat[1:])).sum())
+    lla = truth.lla[::step]
+    track = {"t": truth.t[::step], "lat": lla[:, 0], "lon": lla[:, 1], "alt": lla[:, 2]}
+    driven = scoring.truth_distance(track)
     if planned_m > 1.0 and driven < MIN_DRIVEN_SHARE * planned_m:
         raise DriveFailed(driven, planned_m)
     return driven

@@ -140,7 +140,7 @@ def test_a_drive_covers_its_planned_distance(short):
     truth = sim.simulate(short, 1)
     planned = float(sim.SpeedProfile(sim.Course(short.course), short.drive).s[-1])
     driven = sim.check_driven(truth, planned)
-    # the IMU rides 1.25 m ahead of the rear axle: on 2 m corners its path is a little longer
+    # on 2 m corners the IMU's path runs a little longer than the plan (56.05 m of 51.78)
     assert planned < driven < 1.15 * planned
 
 
