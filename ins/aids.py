@@ -608,20 +608,53 @@ def initial_sigmas(
     """Return the initial sigmas after a static start (surveyed position, at rest, aligned).
 
     Uncalibrated biases get the model's turn-on and drift. A static calibration over
-    ``calibrated_s`` seconds leaves the gyro bias and the vertical accelerometer bias known
-    to their white noise over the window (``N / sqrt(T)``, at least 1 % of the drift); the
-    horizontal accelerometer bias stays (absorbed by the levelling, see
+    ``calibrated_s`` seconds measures the mean of the gyro bias and of the vertical
+    accelerometer bias over the window, and navigation starts at its end. What is left is
+    the window's white noise, ``N / sqrt(T)``, and the Gauss-Markov drift between the
+    window's mean and its end (:func:`drift_since_window_mean`; at least 1 % of the drift);
+    the horizontal accelerometer bias stays (absorbed by the levelling, see
     :meth:`ins.errorstate.InitialSigmas.covariance` with ``levelled=True``).
+
+    For the paper's gyros (0.3 deg/s of drift, 300 s) the drift term is 0.95 mrad/s over a
+    15 s window, the white noise 0.17 mrad/s. Measured with an IMU whose errors are exactly
+    the filter's model (30 seeds): the gyro residual at the end of the window is 0.9-1.4
+    mrad/s rms per axis over its last second, 0.66 mrad/s of which is that second's noise.
     """  # fmt: skip
     sig = es.InitialSigmas.from_model(model, rpy_sigma, pos_m=pos_m, vel_m_s=vel_m_s)
     if calibrated_s <= 0:
         return sig
-    ng = np.asarray(model.gyro_noise_density_rad_s_rthz) / np.sqrt(calibrated_s)
-    na = np.asarray(model.accel_noise_density_m_s2_rthz) / np.sqrt(calibrated_s)
-    bg = np.maximum(ng, 0.01 * np.asarray(model.gyro_bias_drift_rad_s))
+    T = float(calibrated_s)
+
+    def left(density: ArrayLike, drift: ArrayLike, corr: ArrayLike) -> Array:
+        white = np.asarray(density, float) ** 2 / T
+        walk = drift_since_window_mean(np.asarray(drift, float), np.asarray(corr, float), T)
+        return np.maximum(np.sqrt(white + walk), 0.01 * np.asarray(drift, float))
+
+    m = model
+    bg = left(m.gyro_noise_density_rad_s_rthz, m.gyro_bias_drift_rad_s, m.gyro_bias_corr_time_s)
+    ba_cal = left(
+        m.accel_noise_density_m_s2_rthz, m.accel_bias_drift_m_s2, m.accel_bias_corr_time_s
+    )
     ba = np.asarray(sig.accel_bias_m_s2, float).copy()
-    ba[2] = max(na[2], 0.01 * model.accel_bias_drift_m_s2[2])
+    ba[2] = ba_cal[2]
     return es.InitialSigmas(pos_m, vel_m_s, rpy_sigma, ba, bg)
+
+
+def drift_since_window_mean(sigma: ArrayLike, tau: ArrayLike, T: float) -> Array:
+    """Variance of ``b(T) - mean(b over [0, T])`` for a stationary first-order Gauss-Markov ``b``.
+
+    ``sigma`` its steady-state std and ``tau`` its correlation time (per axis). With
+    ``x = T / tau``: ``sigma^2 (1 + 2/x - 2 (1 - e^-x)/x - 2 (1 - e^-x)/x^2)``, which is
+    ``sigma^2 (2x/3 - x^2/4 + ...)`` for a short window: the random walk's ``q T / 3``
+    with ``q = 2 sigma^2 / tau``.
+    """
+    s2 = np.asarray(sigma, float) ** 2
+    x = float(T) / np.asarray(tau, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e = -np.expm1(-x)
+        exact = 1.0 + 2.0 / x - 2.0 * e / x - 2.0 * e / x**2
+    series = 2.0 * x / 3.0 - x**2 / 4.0 + x**3 / 15.0
+    return s2 * np.where(x < 1e-3, series, exact)
 
 
 def run(

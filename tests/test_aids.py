@@ -481,6 +481,51 @@ def test_levelled_initial_covariance_ties_tilt_to_the_accelerometer_bias():
     assert np.sqrt(P[14, 14]) < MODEL.gyro_bias_drift_rad_s[2]  # calibrated gyro bias
 
 
+def test_drift_since_the_window_mean_matches_gauss_markov_paths():
+    """The bias a static window measures is its mean; navigation starts at the window's end.
+
+    Exact discrete first-order Gauss-Markov paths (stationary start, seeded), against the
+    closed form for a short and a long window, and its short-window limit ``q T / 3``.
+    """
+    rng = np.random.default_rng(20261220)
+    sigma, tau, dt, n_paths = 2.0, 30.0, 0.05, 4000
+    for T in (3.0, 60.0):
+        n = int(round(T / dt)) + 1
+        phi = np.exp(-dt / tau)
+        b = np.empty((n_paths, n))
+        b[:, 0] = sigma * rng.standard_normal(n_paths)
+        w = sigma * np.sqrt(1 - phi**2) * rng.standard_normal((n_paths, n - 1))
+        for k in range(1, n):
+            b[:, k] = phi * b[:, k - 1] + w[:, k - 1]
+        # the window mean of the continuous path, by the trapezoid over the samples
+        mean = (b[:, 1:] + b[:, :-1]).sum(axis=1) * dt / 2 / T
+        d = b[:, -1] - mean
+        want = float(aids.drift_since_window_mean(sigma, tau, T))
+        # the sample variance of n_paths normal draws: chi-square with n_paths - 1 dof
+        lo, hi = chi2.ppf([0.0005, 0.9995], n_paths - 1) / (n_paths - 1)
+        assert lo * want < d.var(ddof=1) < hi * want
+    x = 1e-4  # short window: the random walk's q T / 3 with q = 2 sigma^2 / tau
+    assert aids.drift_since_window_mean(1.0, 1.0, x) == pytest.approx(2 * x / 3, rel=1e-3)
+    assert aids.drift_since_window_mean(1.0, 1.0, 1e-3) == pytest.approx(
+        aids.drift_since_window_mean(1.0, 1.0, 1.0000001e-3), rel=1e-6
+    )  # the series and the closed form meet
+
+
+def test_a_calibrated_bias_keeps_its_drift_over_the_window():
+    T = 15.0
+    sig = aids.initial_sigmas(MODEL, np.radians([0.3, 0.3, 3.0]), calibrated_s=T)
+    g = np.asarray(MODEL.gyro_bias_drift_rad_s)
+    walk = aids.drift_since_window_mean(g, np.asarray(MODEL.gyro_bias_corr_time_s), T)
+    white = np.asarray(MODEL.gyro_noise_density_rad_s_rthz) ** 2 / T
+    assert np.allclose(np.asarray(sig.gyro_bias_rad_s) ** 2, white + walk, rtol=1e-12)
+    assert np.all(walk > 0)
+    a = aids.initial_sigmas(MODEL, np.radians([0.3, 0.3, 3.0]), calibrated_s=T).accel_bias_m_s2
+    az = MODEL.accel_noise_density_m_s2_rthz[2] ** 2 / T + aids.drift_since_window_mean(
+        MODEL.accel_bias_drift_m_s2[2], MODEL.accel_bias_corr_time_s[2], T
+    )
+    assert a[2] ** 2 == pytest.approx(float(az), rel=1e-12)
+
+
 def test_schedule_carries_the_consider_and_noise_terms(drive):
     t, gyro, accel, truth, still = drive
     odo = aids.OdometerData(t=t, speed=np.ones(t.size), sigma=0.01, scale_sigma=0.004)
