@@ -194,3 +194,28 @@ def test_load_profile_checks_the_rate_when_given_dt(tmp_path):
     assert load_profile(f).filter.cutoff_hz == 400.0
     with pytest.raises(ConfigError, match="filter.cutoff_hz = 400"):
         load_profile(f, dt=0.002)
+
+
+def test_the_matched_profile_is_the_paper_error_model_and_nothing_else():
+    """``paper-matched`` feeds the filter exactly what it models: the paper's error terms."""
+    paper, matched = load_profile("paper"), load_profile("paper-matched")
+    a, b = paper.error_model(0.002), matched.error_model(0.002)
+    for k in (
+        "gyro_noise_density_rad_s_rthz", "gyro_bias_turn_on_rad_s", "gyro_bias_drift_rad_s",
+        "gyro_bias_corr_time_s", "accel_noise_density_m_s2_rthz", "accel_bias_turn_on_m_s2",
+        "accel_bias_drift_m_s2", "accel_bias_corr_time_s", "gyro_scale_factor_ppm",
+        "accel_scale_factor_ppm", "gyro_misalignment_rad", "accel_misalignment_rad",
+    ):  # fmt: skip
+        np.testing.assert_allclose(getattr(b, k), getattr(a, k), rtol=1e-9, err_msg=k)
+    assert b.gyro_quantisation_rad_s == b.accel_quantisation_m_s2 == (0.0, 0.0, 0.0)
+    # interval means of white noise: the sample sigma is the density times sqrt(rate)
+    np.testing.assert_allclose(
+        b.accel_sample_sigma_m_s2, np.asarray(a.accel_noise_density_m_s2_rthz) * np.sqrt(20.0)
+    )
+    assert matched.output.kind == "interval_mean"
+    assert not matched.filter.enabled and not matched.adc.enabled
+    for ch in (matched.gyro.channel(), matched.accel.channel()):
+        assert ch.bandwidth_order == 0
+        assert not np.any(ch.nonlinearity) and not np.any(ch.vibration_per_g)
+        assert not np.any(ch.warmup_c1) and not np.any(ch.warmup_c2)
+        assert not np.any(ch.bias_temp_coeff)
