@@ -13,9 +13,12 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 2.77 / 2.77 / 2.72 (position, velocity, attitude; 3 expected), 94 / 47 / 100 % of
-the epochs in band; NIS means ZUPT 0.39 (3), ZARU 2.86 (3), NHC 1.20 (2), odometer 1.01 (1),
-0 / 95 / 36 / 87 % in band. What is left: at rest the velocity NEES is 0.77 and the ZUPT NIS small,
+NEES means 2.70 / 2.74 / 2.68 (position, velocity, attitude; 3 expected), 93 / 47 / 99 % of
+the epochs in band; NIS means ZUPT 0.39 (3), ZARU 2.86 (3), NHC 1.19 (2), odometer 1.00 (1),
+0 / 95 / 36 / 87 % in band. On the ``paper-matched`` profile (the paper's error model exactly
+as the filter assumes it, no sensor chain) the same lines fail (velocity 53 %; NIS ZUPT 0,
+NHC 76, odometer 88 % in band): what fails them is the aids' models, not the chain.
+What is left: at rest the velocity NEES is 0.77 and the ZUPT NIS small,
 because the ZUPT sigma (1.5 mm/s) is 5-15 times what the car does where the detector fires
 (0.1 mm/s rms), and a tighter one moves the position at the stops (0.3 mm/s: the final
 error of zupt+nhc+odo 1.63 -> 2.27 m, seeds 1-10). The accelerometer noise is there at rest
@@ -25,12 +28,13 @@ interpolation correlate neighbours), so even a tight ZUPT at every sample has a 
 1.04 of 3; the additive velocity error carries the second order v psi^2/2 of a 6.1 deg rms
 heading error late in the run; the NHC's lateral sigma still exceeds its innovations.
 
-Ranking: over 200 seeds the medians order (none 4291, zupt 2.349, zupt+nhc 2.112,
-zupt+nhc+odo 1.544 m; `insbench report --ordering-seeds 200`, MuJoCo 4.2.0), and so do the
-seeds paired: zupt+nhc ends 0.37 m closer than zupt (se 0.111, closer on 116 of 200),
-zupt+nhc+odo 0.56 m closer than zupt+nhc (se 0.084, on 134). But the seeds' final errors
+Ranking: over 200 seeds the medians order (none 4291, zupt 2.358, zupt+nhc 2.073,
+zupt+nhc+odo 1.566 m; `insbench report --ordering-seeds 200`, MuJoCo 4.2.0), and so do the
+seeds paired: zupt+nhc ends 0.38 m closer than zupt (se 0.111, closer on 118 of 200),
+zupt+nhc+odo 0.55 m closer than zupt+nhc (se 0.083, on 131); seeds 1-10 order too (1.831 >
+1.681 > 1.649 m). But the seeds' final errors
 spread far more than that (the zupt+nhc less zupt difference: sd 1.6 m), and the medians of
-this module's 30 seeds do not order zupt and zupt+nhc (1.77 and 1.91 m; on MuJoCo 4.0.1
+this module's 30 seeds do not order zupt and zupt+nhc (1.83 and 1.92 m; on MuJoCo 4.0.1
 1.62 and 2.03 m, seeds 1-60: 1.88 and 1.93 m, seeds 31-60: 2.32 and 1.77 m); random sets of
 10 of MuJoCo 4.0.1's 200 seeds ordered all four on 62 % of draws.
 The rest of this docstring was measured on MuJoCo 4.0.1. The NHC halves the 2drms over the
