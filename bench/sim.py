@@ -35,7 +35,7 @@ from bench.config import BenchFailure
 from bench.course import Course
 from bench.driver import Driver, SpeedProfile
 from bench.scenario import Scenario
-from bench.truth import Truth, make_truth
+from bench.truth import Truth, decimate, make_truth, truth_track
 from ins import earth, scoring
 
 #: Margin of ground around the course, m.
@@ -76,18 +76,17 @@ class DriveFailed(BenchFailure):
 MIN_DRIVEN_SHARE = 0.5
 
 
-def check_driven(truth: Truth, planned_m: float) -> float:
-    """Driven horizontal distance of the IMU (m, ``ins.scoring.truth_distance`` at 0.1 s steps).
+def check_driven(truth: Truth, planned_m: float, *, rate_hz: float) -> float:
+    """Driven horizontal distance of the IMU, m: metrics.json's ``distance_m``.
 
-    Raises :class:`DriveFailed` if it is short of ``MIN_DRIVEN_SHARE`` of ``planned_m``.
+    ``ins.scoring.truth_distance`` of the truth at ``rate_hz`` (the scenario's truth.csv
+    rate, as the trial scores it). Raises :class:`DriveFailed` if it is short of
+    ``MIN_DRIVEN_SHARE`` of ``planned_m``.
 
     A car that stands still while the driver commands it to go (as on MuJoCo 4.1+ with a
     rollout that was given no ``control``) would otherwise give a run that looks perfect.
     """
-    step = max(1, int(round(0.1 / truth.dt)))
-    lla = truth.lla[::step]
-    track = {"t": truth.t[::step], "lat": lla[:, 0], "lon": lla[:, 1], "alt": lla[:, 2]}
-    driven = scoring.truth_distance(track)
+    driven = scoring.truth_distance(truth_track(decimate(truth, rate_hz)))
     if planned_m > 1.0 and driven < MIN_DRIVEN_SHARE * planned_m:
         raise DriveFailed(driven, planned_m)
     return driven
@@ -371,7 +370,7 @@ def simulate(
         if progress is not None:
             progress(sim.n_samples / total)
     truth = sim.truth()
-    check_driven(truth, float(sim.profile.s[-1]))
+    check_driven(truth, float(sim.profile.s[-1]), rate_hz=scenario.sim.truth_rate_hz)
     return truth
 
 

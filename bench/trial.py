@@ -32,6 +32,7 @@ import numpy as np
 from bench.config import dumps_toml, to_dict
 from bench.rng import stream
 from bench.scenario import Scenario
+from bench.truth import truth_track
 from ins import attitude, earth, scoring
 from ins.atomic import write_json, write_text
 
@@ -264,17 +265,6 @@ def write_updates_figure(path: Path, run: Any, t_ref: Any = None, yaw_ref: Any =
     sol, res = run.solution, run.extras["result"]
     err = None if t_ref is None else (sol.t, heading_error(sol, t_ref, yaw_ref))
     return plot_updates(path, res.innovations, err, (sol.t, res.sigma[:, PSI + 2]))
-
-
-def truth_track(truth: Any) -> dict[str, Any]:
-    """Return the view of a :class:`bench.truth.Truth` that :mod:`ins.scoring` takes."""
-    return {
-        "t": truth.t,
-        "lat": truth.lla[:, 0],
-        "lon": truth.lla[:, 1],
-        "alt": truth.lla[:, 2],
-        "q_nb": truth.q_nb,
-    }
 
 
 def imu_delay_s(profile: Any, dt_physics: float = 0.0) -> tuple[float, ...]:

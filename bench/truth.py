@@ -140,6 +140,17 @@ def decimate(truth: Truth, rate_hz: float) -> Truth:
     return dataclasses.replace(truth, dt=k * truth.dt, **sliced)
 
 
+def truth_track(truth: Truth) -> dict[str, Array]:
+    """Return the view of a :class:`Truth` that :mod:`ins.scoring` takes."""
+    return {
+        "t": truth.t,
+        "lat": truth.lla[:, 0],
+        "lon": truth.lla[:, 1],
+        "alt": truth.lla[:, 2],
+        "q_nb": truth.q_nb,
+    }
+
+
 def csv_table(truth: Truth) -> Array:
     """Return the truth.csv rows ``(N, 13)`` in CSV units (:data:`CSV_UNITS`)."""
     rad_to_deg = earth.RAD_TO_DEG

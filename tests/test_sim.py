@@ -139,7 +139,7 @@ def test_measure_speed_replays_the_drive_bit_for_bit(short):
 def test_a_drive_covers_its_planned_distance(short):
     truth = sim.simulate(short, 1)
     planned = float(sim.SpeedProfile(sim.Course(short.course), short.drive).s[-1])
-    driven = sim.check_driven(truth, planned)
+    driven = sim.check_driven(truth, planned, rate_hz=short.sim.truth_rate_hz)
     # on 2 m corners the IMU's path runs a little longer than the plan (56.05 m of 51.78)
     assert planned < driven < 1.15 * planned
 
