@@ -12,6 +12,10 @@ Models (C = C_nb, l a body-frame lever arm from the IMU to the sensor point, m):
 
 velocity    h = v_n (3); ZUPT is z = 0 while the car stands still. H = [0 I 0 0 0]
             (the paper's velocity measurement).
+ZUPT        the same h and z, with the heading column that makes ``H N = 0`` for the
+            filter's heading mode N (:func:`zupt_model`, ``ins.errorstate``, "Heading
+            mode"): the observability constraint of Huang, Mourikis and Roumeliotis
+            (OC-EKF, 2010). The ``zupt`` aid's; ``paper`` keeps the plain H.
 ZARU        h = C^T omega_ie_n(lat) + b_g (3): a standing car's gyros read Earth rate
             plus bias; z = omega_m. Observes the gyro biases (and, weakly, the tilt).
 NHC         h = rows (y, z) of C^T v_n + (omega_m - b_g) x l (2); z = 0: no lateral or
@@ -84,6 +88,27 @@ def velocity_model(x, z, sigma, y, H, R):
         y[i] = x[3 + i] - z[i]
         H[i, DV + i] = 1.0
         R[i, i] = sigma[i] * sigma[i]
+
+
+@numba.njit(cache=True)
+def zupt_model(x, z, sigma, y, H, R):
+    """:func:`velocity_model` with the heading column that makes ``H N = 0``.
+
+    The filter carries the unobservable rotation of its whole solution about the vertical,
+    ``N``: ``dv = e_D x v^``, ``psi_D = -1`` (with ``dr = e_D x r^``; ``ins.errorstate``,
+    "Heading mode"). ``[0 I 0]`` sees it as ``H N = e_D x v^``: at a standstill ``v^`` is
+    the velocity error itself, so a ZUPT would read heading information out of its own
+    velocity error. Its column ``psi_D`` is therefore ``e_D x v^ = (-v_E, v_N, 0)`` (the
+    observability-constrained EKF: Huang, Mourikis and Roumeliotis, "Observability-based
+    rules for designing consistent EKF SLAM estimators", IJRR 2010). Every other column is
+    the Jacobian of ``h = v_n``, and at the truth's own velocity (zero) the extra column
+    vanishes. Measured on ``triangle-3-stops`` (paper profile, 30 seeds, zupt+nhc+odo):
+    final error 1.50 -> 1.23 m median, the zupt position NEES in band 41 -> 98 % of the
+    epochs (README, "Consistency").
+    """
+    velocity_model(x, z, sigma, y, H, R)
+    H[0, PSI + 2] = -x[4]
+    H[1, PSI + 2] = x[3]
 
 
 @numba.njit(cache=True)
@@ -223,6 +248,30 @@ class Velocity:
 
 
 @dataclass(frozen=True)
+class Zupt:
+    """Observability-constrained ZUPT (:func:`zupt_model`); sigma (3,) m/s.
+
+    Its nonlinear model is the true velocity turned into the estimate's heading,
+    ``h = R_D(-psi_D) v_n`` (``psi_D`` the heading component of the error state, ``R_D(a)``
+    the turn by ``a`` about the down axis): zero whenever the car stands, whatever the
+    heading error, like ``v_n`` itself. :func:`zupt_model`'s H is its exact Jacobian (tests).
+    """
+
+    sigma: ArrayLike = 0.01
+    code = VELOCITY
+
+    def h(self, x: Array, bias: Array, omega_m: Array) -> Array:
+        """Predicted v_n (3,) (at the estimate the heading error is zero)."""
+        return np.asarray(x[3:6], dtype=float)
+
+    def evaluate(self, x: Array, bias: Array, omega_m: Array, z: ArrayLike = (0.0, 0.0, 0.0)):
+        """Innovation y (3,), H (3, 15), R (3, 3)."""
+        y, H, R = _buffers(3)
+        zupt_model(np.asarray(x, float), _vec3(z, "z"), _vec3(self.sigma, "sigma"), y, H, R)
+        return y, H, R
+
+
+@dataclass(frozen=True)
 class Zaru:
     """Zero angular-rate update at standstill; sigma (3,) rad/s per sample."""
 
@@ -357,6 +406,9 @@ class Schedule:
     undithered A/D holds at rest changes:
     :meth:`ins.imu_model.ImuErrorModel.rest_offset_sigmas`). Per-sample values:
     ``vel_z`` (n, 3) m/s and ``vel_sigma`` (n, 3) (ZUPT: zeros and the ZUPT sigma),
+    ``still_oc`` (1,) > 0 when the standstill updates are observability-constrained (the
+    ZUPT by :func:`zupt_model`; the ZUPT and ZARU then keep their yaw gain; zero: the
+    paper's ``H = [0 I 0]``, the yaw gain masked),
     ``nhc_z`` (n, 2) m/s the body lateral and vertical velocity (zeros: the constraint),
     ``odo_z``/``odo_sigma`` (n,) m/s, ``gnss_lla`` (n, 3) rad, rad, m and ``gnss_sigma``
     (n, 3) m NED. Constant per type: ``zaru_sigma`` (3,) rad/s, ``nhc_sigma`` (2,) m/s
@@ -379,6 +431,7 @@ class Schedule:
     vel_flag: Array = _FILLED
     vel_z: Array = _FILLED
     vel_sigma: Array = _FILLED
+    still_oc: Array = _FILLED
     zaru_flag: Array = _FILLED
     zaru_sigma: Array = _FILLED
     rest_change: Array = _FILLED
@@ -416,7 +469,7 @@ class Schedule:
         "gnss_sigma": (3,), "mark_flag": (),
     }  # fmt: skip
     _CONSTANT = {
-        "zaru_sigma": (3, 1e-3), "rest_var": (6, 0.0), "nhc_sigma": (2, 0.05),
+        "still_oc": (1, 0.0), "zaru_sigma": (3, 1e-3), "rest_var": (6, 0.0), "nhc_sigma": (2, 0.05),
         "nhc_sigma_speed": (2, 0.0), "nhc_lever": (3, 0.0),
         "nhc_slip": (1, 0.0), "nhc_param_sigma": (2, 0.0), "odo_param_sigma": (2, 0.0),
         "gyro_sigma": (3, 0.0),
@@ -466,7 +519,8 @@ class Schedule:
     def arrays(self) -> tuple:
         """Return the arrays in the order of the filter kernel's arguments."""
         return (
-            self.vel_flag, self.vel_z, self.vel_sigma, self.zaru_flag, self.zaru_sigma,
+            self.vel_flag, self.vel_z, self.vel_sigma, self.still_oc, self.zaru_flag,
+            self.zaru_sigma,
             self.rest_change, self.rest_var,
             self.nhc_flag, self.nhc_z, self.nhc_sigma, self.nhc_sigma_speed, self.nhc_lever,
             self.nhc_slip,

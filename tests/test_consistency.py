@@ -13,30 +13,29 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 2.70 / 2.74 / 2.68 (position, velocity, attitude; 3 expected), 93 / 47 / 99 % of
+NEES means 3.03 / 2.70 / 2.79 (position, velocity, attitude; 3 expected), 97 / 48 / 100 % of
 the epochs in band; NIS means ZUPT 0.39 (3), ZARU 2.86 (3), NHC 1.19 (2), odometer 1.00 (1),
-0 / 95 / 36 / 87 % in band. On the ``paper-matched`` profile (the paper's error model exactly
-as the filter assumes it, no sensor chain) the same lines fail (velocity 53 %; NIS ZUPT 0,
+0 / 95 / 35 / 87 % in band. On the ``paper-matched`` profile (the paper's error model exactly
+as the filter assumes it, no sensor chain) the same lines failed (velocity 53 %; NIS ZUPT 0,
 NHC 76, odometer 88 % in band): what fails them is the aids' models, not the chain.
-What is left: at rest the velocity NEES is 0.77 and the ZUPT NIS small,
-because the ZUPT sigma (1.5 mm/s) is 5-15 times what the car does where the detector fires
-(0.1 mm/s rms), and a tighter one moves the position at the stops (0.3 mm/s: the final
-error of zupt+nhc+odo 1.63 -> 2.27 m, seeds 1-10). The accelerometer noise is there at rest
-(against a noise-free re-sensing: 0.9-3.1 mm/s^2/sqrt(Hz) by axis, the model 1.9-2.6), but
-one sample carries less of it than the density says (the low-pass and the delay
-interpolation correlate neighbours), so even a tight ZUPT at every sample has a NIS of
-1.04 of 3; the additive velocity error carries the second order v psi^2/2 of a 6.1 deg rms
-heading error late in the run; the NHC's lateral sigma still exceeds its innovations.
+What is left: at rest the velocity NEES is 0.77 and the ZUPT NIS small, because the ZUPT
+sigma (1.5 mm/s) is 5-15 times what the car does where the detector fires (0.1 mm/s rms).
+A truthful sigma alone does not mend it: applied at every sample the ZUPT then tests one
+step of the velocity integration, and the three-sample rule of the point samples carries
+only 0.63 of a white sample's variance into one step (measured: the horizontal
+innovations 0.5 of their variance); an A/D that holds one code at rest has no noise at all
+(the paper's x accelerometer on seeds 1, 6, 8). The additive velocity error carries the
+second order v psi^2/2 of the heading error late in the run (NEES 5-8 over the last lap);
+the NHC's lateral sigma still exceeds its innovations.
 
-Ranking: over 200 seeds the medians order (none 4291, zupt 2.358, zupt+nhc 2.073,
-zupt+nhc+odo 1.566 m; `insbench report --ordering-seeds 200`, MuJoCo 4.2.0), and so do the
-seeds paired: zupt+nhc ends 0.38 m closer than zupt (se 0.111, closer on 118 of 200),
-zupt+nhc+odo 0.55 m closer than zupt+nhc (se 0.083, on 131); seeds 1-10 order too (1.831 >
-1.681 > 1.649 m). But the seeds' final errors
-spread far more than that (the zupt+nhc less zupt difference: sd 1.6 m), and the medians of
-this module's 30 seeds do not order zupt and zupt+nhc (1.83 and 1.92 m; on MuJoCo 4.0.1
-1.62 and 2.03 m, seeds 1-60: 1.88 and 1.93 m, seeds 31-60: 2.32 and 1.77 m); random sets of
-10 of MuJoCo 4.0.1's 200 seeds ordered all four on 62 % of draws.
+Ranking: the observability-constrained ZUPT (``ins.measurements.zupt_model``) orders this
+module's 30 seeds (zupt 2.041 > zupt+nhc 1.419 > zupt+nhc+odo 1.228 m; before it, with
+the paper's ``H = [0 I 0]`` and the yaw gain masked at the stops, 1.831, 1.917 and 1.499 m:
+zupt and zupt+nhc did not order), seeds 31-60 as well (2.044 > 1.500 > 0.972 m) and seeds
+1-10 (2.041 > 1.477 > 1.354 m). The seeds' final errors spread far more than the steps
+between the medians (before it, the zupt+nhc less zupt difference had sd 1.6 m over 200
+seeds), so the medians of 10 or 30 seeds are a weak ranking: the report's 200 seeds and
+paired differences are the stronger one (``insbench report --ordering-seeds 200``).
 The rest of this docstring was measured on MuJoCo 4.0.1. The NHC halves the 2drms over the
 run (5.7 to 3.1 m).
 With the paper's gyros the final error is the heading drift of their 1 % scale factor; with
@@ -115,10 +114,6 @@ def test_nees_stays_within_two_and_a_half_times_its_dof(monte_carlo):
         assert 0.3 < cons[block]["mean"] < 2.5 * 3, (block, cons[block])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="seeds 1-30's medians do not order zupt and zupt+nhc; 200 seeds' do (docstring)",
-)
 def test_each_aid_lowers_the_median_final_error(monte_carlo):
     _, summary = monte_carlo
     err = [summary["aids"][a]["median_final_error_m"] for a in AID_SETS]

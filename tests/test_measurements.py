@@ -78,6 +78,39 @@ def test_zupt_is_the_papers_velocity_measurement():
     assert np.array_equal(y, x[3:6])
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_zupt_H_is_the_jacobian_of_the_velocity_in_the_estimates_heading(seed):
+    # The zupt aid's ZUPT: h = R_D(-psi_D) v_n, the true velocity turned by the heading
+    # error (zero at a standstill, like v_n). Its H is that model's Jacobian, and it leaves
+    # the filter's heading mode N (dv = e_D x v^, psi = -e_D; ins.errorstate) unobserved.
+    x, bias, w = _nominal(seed)
+    y, H, R = ms.Zupt(0.01).evaluate(x, bias, w)
+    assert np.array_equal(y, x[3:6])
+
+    def residual(dx):
+        xt, _ = es.corrected(x, bias, dx)
+        a = -dx[8]
+        turn = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0, 0, 1]])
+        return x[3:6] - turn @ xt[3:6]
+
+    Hfd = np.empty_like(H)
+    for j in range(15):
+        d = np.zeros(15)
+        d[j] = STEPS[j]
+        r = [residual(k * d) for k in (-2, -1, 1, 2)]
+        Hfd[:, j] = (r[0] - 8 * r[1] + 8 * r[2] - r[3]) / (12 * STEPS[j])
+    assert np.abs(H - Hfd).max() <= 1e-6 * np.abs(Hfd).max()
+    e_d = np.array([0.0, 0.0, 1.0])
+    N = np.r_[np.cross(e_d, [1.0, 2.0, 0.0]), np.cross(e_d, x[3:6]), -e_d, np.zeros(6)]
+    assert np.abs(H @ N).max() < 1e-12
+    _, H_paper, _ = ms.Velocity(0.01).evaluate(x, bias, w)
+    assert np.abs(H_paper @ N).max() > 1.0  # [0 I 0] sees the heading mode
+    x0 = x.copy()
+    x0[3:6] = 0.0  # at a standstill's own velocity the two are the same
+    H_still = ms.Zupt(0.01).evaluate(x0, bias, w)[1]
+    assert np.array_equal(H_still, ms.Velocity(0.01).evaluate(x0, bias, w)[1])
+
+
 def test_bad_lever_arm_is_named():
     with pytest.raises(ValueError, match="lever_b"):
         ms.Position(lever_b=(1.0, 2.0)).evaluate(*_nominal(0), z=(0.0, 0.0, 0.0))
