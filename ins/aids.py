@@ -260,7 +260,7 @@ def build_schedule(
         s.vel_sigma[:] = config.zupt_sigma_m_s
         # zupt: observability-constrained standstill updates (ins.measurements.zupt_model);
         # paper: the paper's H = [0 I 0].
-        s.still_oc[:] = 1.0 if "zupt" in names else 0.0
+        s.zupt_oc[:] = 1.0 if "zupt" in names else 0.0
     if "zupt" in names:
         s.zaru_flag[:] = still
         s.zaru_sigma = np.hypot(s.gyro_sigma, config.zaru_extra_rad_s)

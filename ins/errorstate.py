@@ -559,7 +559,7 @@ def _log(k, code, y, S, nis, change, n_log, log_k, log_type, log_y, log_s, log_n
 def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     x, mem, bias, P, pxc, Pcc, est, c_hat, t_prev, t, gyro, accel, kind, vertical, h_ref, k1, k2,
     q_a, q_g, q_ba, tau_g, var_bg, hold_var,
-    vel_flag, vel_z, vel_sigma, still_oc, zaru_flag, zaru_sigma, rest_change, rest_var,
+    vel_flag, vel_z, vel_sigma, zupt_oc, zaru_flag, zaru_sigma, rest_change, rest_var,
     nhc_flag, nhc_z, nhc_sigma, nhc_sigma_speed, nhc_lever, nhc_slip, gyro_sigma,
     odo_flag, odo_z, odo_sigma, odo_lever, odo_mean, odo_scale, odo_slip, gnss_flag, gnss_lla,
     gnss_sigma,
@@ -598,15 +598,14 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         if Pcc[c, c] > 0.0:
             consider = True
     keep_all = np.ones(N_STATES)  # gain mask of schmidt_update: every state estimated
-    # At a standstill nothing observes the heading: the paper's ZUPT, H = [0 I 0], reads
-    # the heading mode N out of its own velocity error (H N = e_D x v^), so its yaw gain,
-    # and the ZARU's, are zeroed (a Schmidt update). The observability-constrained ZUPT
-    # (zupt_model, H N = 0; still_oc) needs no mask: its yaw gain is the Kalman gain. On
-    # triangle-3-stops (paper profile, seeds 1-30) the mask with that ZUPT left zupt+nhc
-    # at 1.55 m median final error, 1.42 without it (seeds 31-60: 1.92, 1.50).
+    # At a standstill nothing observes the heading: a ZUPT or ZARU gain on the yaw only
+    # feeds on correlations that unmodelled errors built up; zeroed (a Schmidt update).
+    # Kept with the observability-constrained ZUPT (zupt_oc): without it, on
+    # triangle-3-stops (paper, seeds 1-30) the stops turned the heading by 20-30 deg in
+    # total over a run (median, ZARU; zupt alone's ZUPTs 16 deg more), and a tight ZUPT
+    # sigma (0.15 mm/s) turned seed 3's by 30 deg at one stop and diverged at the next.
     keep_still = np.ones(N_STATES)
-    if still_oc[0] == 0.0:
-        keep_still[PSI + 2] = 0.0
+    keep_still[PSI + 2] = 0.0
     nc = pxc.shape[1]
     est_gyro = est_acc = False  # estimated gyro (1-9) or accelerometer (10-18) parameters
     for c in range(nc):
@@ -691,7 +690,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             for i in range(6):
                 P[BA + i, BA + i] += rest_var[i]
         if vel_flag[k]:
-            if still_oc[0] > 0.0:
+            if zupt_oc[0] > 0.0:
                 zupt_model(x, vel_z[k], vel_sigma[k], y3, H3, R3)
             else:
                 velocity_model(x, vel_z[k], vel_sigma[k], y3, H3, R3)

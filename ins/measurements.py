@@ -102,9 +102,9 @@ def zupt_model(x, z, sigma, y, H, R):
     observability-constrained EKF: Huang, Mourikis and Roumeliotis, "Observability-based
     rules for designing consistent EKF SLAM estimators", IJRR 2010). Every other column is
     the Jacobian of ``h = v_n``, and at the truth's own velocity (zero) the extra column
-    vanishes. Measured on ``triangle-3-stops`` (paper profile, 30 seeds, zupt+nhc+odo):
-    final error 1.50 -> 1.23 m median, the zupt position NEES in band 41 -> 98 % of the
-    epochs (README, "Consistency").
+    vanishes. Measured on ``triangle-3-stops`` (paper profile, seeds 1-30): median final
+    error zupt 1.83 -> 2.09, zupt+nhc 1.92 -> 1.55, zupt+nhc+odo 1.50 -> 1.14 m, the zupt
+    position NEES in band on 41 -> 95 % of the epochs (README, "Consistency").
     """
     velocity_model(x, z, sigma, y, H, R)
     H[0, PSI + 2] = -x[4]
@@ -406,9 +406,8 @@ class Schedule:
     undithered A/D holds at rest changes:
     :meth:`ins.imu_model.ImuErrorModel.rest_offset_sigmas`). Per-sample values:
     ``vel_z`` (n, 3) m/s and ``vel_sigma`` (n, 3) (ZUPT: zeros and the ZUPT sigma),
-    ``still_oc`` (1,) > 0 when the standstill updates are observability-constrained (the
-    ZUPT by :func:`zupt_model`; the ZUPT and ZARU then keep their yaw gain; zero: the
-    paper's ``H = [0 I 0]``, the yaw gain masked),
+    ``zupt_oc`` (1,) > 0 when the velocity measurement is the observability-constrained ZUPT
+    (:func:`zupt_model`; zero: the paper's ``H = [0 I 0]``),
     ``nhc_z`` (n, 2) m/s the body lateral and vertical velocity (zeros: the constraint),
     ``odo_z``/``odo_sigma`` (n,) m/s, ``gnss_lla`` (n, 3) rad, rad, m and ``gnss_sigma``
     (n, 3) m NED. Constant per type: ``zaru_sigma`` (3,) rad/s, ``nhc_sigma`` (2,) m/s
@@ -431,7 +430,7 @@ class Schedule:
     vel_flag: Array = _FILLED
     vel_z: Array = _FILLED
     vel_sigma: Array = _FILLED
-    still_oc: Array = _FILLED
+    zupt_oc: Array = _FILLED
     zaru_flag: Array = _FILLED
     zaru_sigma: Array = _FILLED
     rest_change: Array = _FILLED
@@ -469,7 +468,8 @@ class Schedule:
         "gnss_sigma": (3,), "mark_flag": (),
     }  # fmt: skip
     _CONSTANT = {
-        "still_oc": (1, 0.0), "zaru_sigma": (3, 1e-3), "rest_var": (6, 0.0), "nhc_sigma": (2, 0.05),
+        "zupt_oc": (1, 0.0), "zaru_sigma": (3, 1e-3), "rest_var": (6, 0.0),
+        "nhc_sigma": (2, 0.05),
         "nhc_sigma_speed": (2, 0.0), "nhc_lever": (3, 0.0),
         "nhc_slip": (1, 0.0), "nhc_param_sigma": (2, 0.0), "odo_param_sigma": (2, 0.0),
         "gyro_sigma": (3, 0.0),
@@ -519,7 +519,7 @@ class Schedule:
     def arrays(self) -> tuple:
         """Return the arrays in the order of the filter kernel's arguments."""
         return (
-            self.vel_flag, self.vel_z, self.vel_sigma, self.still_oc, self.zaru_flag,
+            self.vel_flag, self.vel_z, self.vel_sigma, self.zupt_oc, self.zaru_flag,
             self.zaru_sigma,
             self.rest_change, self.rest_var,
             self.nhc_flag, self.nhc_z, self.nhc_sigma, self.nhc_sigma_speed, self.nhc_lever,

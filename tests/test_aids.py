@@ -340,14 +340,14 @@ def test_schedule_wiring(drive):
         "paper+odo", t, gyro, accel, MODEL, standstill=still, odometer=odo
     )
     assert np.array_equal(s.vel_flag, still) and not s.zaru_flag.any() and not s.nhc_flag.any()
-    assert s.still_oc[0] == 0.0  # the paper's H = [0 I 0]; zupt's is constrained (below)
+    assert s.zupt_oc[0] == 0.0  # the paper's H = [0 I 0]; zupt's is constrained (below)
     assert np.array_equal(np.flatnonzero(s.odo_flag), np.arange(0, n, 2))
     assert np.array_equal(s.odo_z[::2], np.arange(n // 2) + 1.0)
     # A zero reading at a standstill is left to the ZUPT; a zero reading on the move is not.
     zero = aids.OdometerData(t=t + 0.01, speed=np.zeros(n), sigma=0.1)
     s0, _ = aids.build_schedule("zupt+odo", t, gyro, accel, MODEL, standstill=still, odometer=zero)
     assert still.any() and np.array_equal(s0.odo_flag, ~still)
-    assert s0.still_oc[0] == 1.0
+    assert s0.zupt_oc[0] == 1.0
     late = aids.AidConfig(imu_delay_s=DT)  # an IMU one sample behind: odometer applied later
     s2, _ = aids.build_schedule("odo", t, gyro, accel, MODEL, odometer=odo, config=late)
     assert np.array_equal(np.flatnonzero(s2.odo_flag), np.arange(1, n, 2))
@@ -433,9 +433,7 @@ def test_run_nav_outputs(drive, tmp_path):
     inn = list(csv.DictReader(open(tmp_path / "innovations.csv")))
     assert {r["type"] for r in inn} == {"velocity", "zaru", "nhc"}
     assert len(inn) == res.innovations.t.size
-    # The summary adds up the logged changes: the NHC turns the heading; the stops, whose
-    # updates observe no heading mode (their yaw gain is not masked), by next to nothing
-    # (1e-5 deg here, as does the NHC).
+    # The summary adds up the logged changes: only the NHC turns the heading.
     summary = res.innovations.summary()
     for name, u in summary.items():
         yaw = [float(r["d_rot_d_deg"]) for r in inn if r["type"] == name]
@@ -443,8 +441,8 @@ def test_run_nav_outputs(drive, tmp_path):
         assert u["heading_change_deg"] == pytest.approx(sum(yaw), rel=1e-4, abs=1e-9)
         assert u["heading_change_abs_deg"] == pytest.approx(sum(map(abs, yaw)), rel=1e-4)
     assert summary["nhc"]["heading_change_abs_deg"] > 0.0
-    assert summary["velocity"]["heading_change_abs_deg"] < 1e-3
-    assert summary["zaru"]["heading_change_abs_deg"] < 1e-3
+    assert summary["velocity"]["heading_change_abs_deg"] == 0.0
+    assert summary["zaru"]["heading_change_abs_deg"] == 0.0
 
 
 def test_aiding_logs_round_trip(tmp_path):

@@ -13,7 +13,7 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 3.03 / 2.70 / 2.79 (position, velocity, attitude; 3 expected), 97 / 48 / 100 % of
+NEES means 3.03 / 2.73 / 2.68 (position, velocity, attitude; 3 expected), 95 / 47 / 99 % of
 the epochs in band; NIS means ZUPT 0.39 (3), ZARU 2.86 (3), NHC 1.19 (2), odometer 1.00 (1),
 0 / 95 / 35 / 87 % in band. On the ``paper-matched`` profile (the paper's error model exactly
 as the filter assumes it, no sensor chain) the same lines failed (velocity 53 %; NIS ZUPT 0,
@@ -29,13 +29,13 @@ second order v psi^2/2 of the heading error late in the run (NEES 5-8 over the l
 the NHC's lateral sigma still exceeds its innovations.
 
 Ranking: the observability-constrained ZUPT (``ins.measurements.zupt_model``) orders this
-module's 30 seeds (zupt 2.041 > zupt+nhc 1.419 > zupt+nhc+odo 1.228 m; before it, with
-the paper's ``H = [0 I 0]`` and the yaw gain masked at the stops, 1.831, 1.917 and 1.499 m:
-zupt and zupt+nhc did not order), seeds 31-60 as well (2.044 > 1.500 > 0.972 m) and seeds
-1-10 (2.041 > 1.477 > 1.354 m). The seeds' final errors spread far more than the steps
-between the medians (before it, the zupt+nhc less zupt difference had sd 1.6 m over 200
-seeds), so the medians of 10 or 30 seeds are a weak ranking: the report's 200 seeds and
-paired differences are the stronger one (``insbench report --ordering-seeds 200``).
+module's 30 seeds (zupt 2.090 > zupt+nhc 1.545 > zupt+nhc+odo 1.137 m; before it, with
+the paper's ``H = [0 I 0]``, 1.831, 1.917 and 1.499 m: zupt and zupt+nhc did not order),
+seeds 31-60 as well (2.270 > 1.915 > 1.139 m) and seeds 1-10 (2.745 > 1.405 > 0.772 m).
+The seeds' final errors spread far more than the steps between the medians (before it, the
+zupt+nhc less zupt difference had sd 1.6 m over 200 seeds), so the medians of 10 or 30
+seeds are a weak ranking: the report's 200 seeds and paired differences are the stronger
+one (``insbench report --ordering-seeds 200``).
 The rest of this docstring was measured on MuJoCo 4.0.1. The NHC halves the 2drms over the
 run (5.7 to 3.1 m).
 With the paper's gyros the final error is the heading drift of their 1 % scale factor; with
