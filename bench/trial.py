@@ -306,10 +306,13 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
     aids = parse_aids(scenario.nav.aids)
     aux: dict[str, Any] = {
         # The IMU channels are advanced by their delays in the pipeline (NavOptions).
-        # ZUPT sigma: the bench car's sway at rest (bench.odometer.constraint_stats) as
-        # white noise at the sample rate. NHC: applied every 0.4 s, longer than the rear
-        # contact's bounce (0.021 m/s rms, correlated over 0.15 s) and slip residual are
-        # correlated, so each update is nearly independent. Vertical: the bounce grows with
+        # ZUPT: where the detector fires the car stands to 0.1 mm/s rms (at the 20 Hz
+        # stamps, seeds 1-3); every 4th sample (0.2 s), with the accelerometer noise at rest
+        # from the samples (1 s windows), a sigma of 0.35 mm/s gives a ZUPT NIS of 2.85 of
+        # 3 (triangle-3-stops, 30 seeds; 0.25 mm/s: 3.2).
+        # NHC: applied every 0.4 s, longer than the rear contact's bounce (0.021 m/s rms,
+        # correlated over 0.15 s) and slip residual are correlated, so each update is
+        # nearly independent. Vertical: the bounce grows with
         # speed, 0.0055 + 0.006 |v_x| m/s (constraint_stats' nhc_vertical_fit_m_s, seeds
         # 1-3: a 0.0042-0.0067, b 0.0055-0.0062); lateral 0.007 m/s, above the
         # contact's 0.0006 m/s, because it also carries IMU errors the filter does not
@@ -325,7 +328,9 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # 2.5-3.2 ms on seeds 1-10, median 2.9 ms).
         "aid_config": AidConfig(
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
-            zupt_sigma_m_s=0.0015,
+            zupt_sigma_m_s=0.00035,
+            zupt_interval_s=0.2,
+            rest_noise_window_s=1.0,
             nhc_sigma_m_s=(0.007, 0.0055),
             nhc_sigma_per_speed=(0.0, 0.006),
             nhc_interval_s=0.4,
@@ -380,7 +385,8 @@ def _delay_arg(text: str) -> list[float]:
 #: written by the trial and read back by ``insbench nav`` (with the filter's estimated scale
 #: factors, so that the log is re-navigated as the trial navigated it)
 VEHICLE_KEYS = (
-    "zupt_sigma_m_s", "nhc_sigma_m_s", "nhc_sigma_per_speed", "nhc_interval_s", "nhc_slip_s",
+    "zupt_sigma_m_s", "zupt_interval_s", "rest_noise_window_s", "nhc_sigma_m_s",
+    "nhc_sigma_per_speed", "nhc_interval_s", "nhc_slip_s",
     "odo_slip_s", "estimate_scale_factors", "estimate_aid_params", "nhc_param_sigma",
     "odo_param_sigma",
 )  # fmt: skip

@@ -103,6 +103,18 @@ class AidConfig:
     #: rate: the bench car's sway (0.0007-0.0009 m/s rms, correlated over ~0.1 s) acts like
     #: white noise of 0.0011-0.0015 m/s (bench.odometer.constraint_stats, still_white_m_s)
     zupt_sigma_m_s: float = 0.0015
+    #: time between ZUPT updates at a standstill, s (0: every sample; the ZARU stays at
+    #: every sample). A tight ZUPT at every sample tests one step of the velocity
+    #: integration, and the three-sample rule of point samples (ins.strapdown) carries only
+    #: 0.63 of a white sample's variance into one step, correlated with the next two; a few
+    #: samples apart the updates see nearly the white-noise growth the filter models.
+    zupt_interval_s: float = 0.0
+    #: window, s, over which the accelerometer samples' own variance (per axis, centred)
+    #: sets the accelerometer white noise at a standstill, never above the error model's
+    #: (0: the model's throughout). An A/D whose input noise is below one count holds one
+    #: code at rest and has no noise there (the paper's x accelerometer on some seeds);
+    #: the floor is 1 % of the model's variance.
+    rest_noise_window_s: float = 0.0
     zaru_extra_rad_s: float = 1e-4  #: added in quadrature to the gyro sample noise: sway
     #: lateral, vertical velocity of the NHC point, m/s: applied at every sample, the white
     #: equivalent of its error (the bench car's rear contact, slip not modelled: 0.034 and
@@ -211,6 +223,40 @@ def gyro_sample_sigma(model: ImuErrorModel, dt: float) -> Array:
     return np.asarray(model.sample_sigmas(dt)[0], float)
 
 
+def _every(interval_s: float, dt: float) -> int:
+    """Return the samples between updates ``interval_s`` apart (at least 1)."""
+    return max(1, int(round(interval_s / dt)))
+
+
+def _position_in_run(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """Return the 1-based position of each ``True`` sample in its run of ``True`` (0 else)."""
+    m = np.asarray(mask, bool)
+    if not m.size:
+        return np.zeros(0, np.int64)
+    count = np.cumsum(m)
+    # the count just before each run starts, carried over the run
+    before = np.maximum.accumulate(np.where(m, 0, count))
+    return np.where(m, count - before, 0).astype(np.int64)
+
+
+def rest_accel_noise(accel: ArrayLike, dt: float, window_s: float, model: ImuErrorModel) -> Array:
+    """Accelerometer white-noise density^2 (n, 3), (m/s^2)^2/Hz, from the samples themselves.
+
+    The variance of each axis over a centred window of ``window_s`` (edges padded with the
+    end samples) times ``dt``; at least 1 % of the error model's density^2 and never above it
+    (:attr:`AidConfig.rest_noise_window_s`). Meant for standstills only, where the samples
+    vary by their noise alone.
+    """
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    a = np.asarray(accel, float).reshape(-1, 3)
+    half = max(1, int(round(0.5 * window_s / dt)))
+    pad = np.pad(a, ((half, half), (0, 0)), mode="edge")
+    var = sliding_window_view(pad, 2 * half + 1, axis=0).var(axis=2)
+    q_model = np.asarray(model.accel_noise_density_m_s2_rthz, float) ** 2
+    return np.clip(var * dt, 0.01 * q_model, q_model)
+
+
 def build_schedule(
     aids: str | frozenset[str],
     t: ArrayLike,
@@ -256,8 +302,17 @@ def build_schedule(
         s.rest_change[0] = not still[0]
         s.rest_var = rest_var
     if names & {"paper", "zupt"}:
-        s.vel_flag[:] = still
+        for key in ("zupt_interval_s", "rest_noise_window_s"):
+            if not getattr(config, key) >= 0.0:
+                raise ValueError(
+                    f"{key} = {getattr(config, key)!r}: expected a number of seconds >= 0"
+                )
+        every = _every(config.zupt_interval_s, dt)
+        s.vel_flag[:] = still & (_position_in_run(still) % every == 0)
         s.vel_sigma[:] = config.zupt_sigma_m_s
+        if config.rest_noise_window_s > 0.0:
+            q = rest_accel_noise(accel, dt, config.rest_noise_window_s, model)
+            s.still_q_a[still] = q[still]
         # zupt: observability-constrained standstill updates (ins.measurements.zupt_model);
         # paper: the paper's H = [0 I 0].
         s.zupt_oc[:] = 1.0 if "zupt" in names else 0.0
@@ -269,8 +324,8 @@ def build_schedule(
             raise ValueError(
                 f"nhc_interval_s = {config.nhc_interval_s!r}: expected a number of seconds >= 0"
             )
-        every = max(1, int(round(config.nhc_interval_s / dt)))
-        s.nhc_flag[:] = np.logical_not(s.vel_flag) & (np.arange(n) % every == 0)
+        every = _every(config.nhc_interval_s, dt)
+        s.nhc_flag[:] = np.logical_not(still) & (np.arange(n) % every == 0)
         s.nhc_sigma = np.asarray(config.nhc_sigma_m_s, float)
         s.nhc_sigma_speed = np.asarray(config.nhc_sigma_per_speed, float)
         if s.nhc_sigma_speed.shape != (2,) or np.any(~(s.nhc_sigma_speed >= 0.0)):
@@ -290,7 +345,7 @@ def build_schedule(
         # A zero reading at a standstill is left to the ZUPT, which measures the whole
         # velocity: a wheel that does not turn has no tick-quantisation error, so its
         # sigma would be far too large (NIS 0.05 of 1 at the stops).
-        s.odo_flag = s.odo_flag & ~(s.vel_flag & (s.odo_z == 0.0))
+        s.odo_flag = s.odo_flag & ~(still & (s.odo_z == 0.0))
         s.odo_sigma[j] = np.broadcast_to(np.asarray(odometer.sigma, float), kept.shape)[kept]
         s.odo_lever = np.asarray(odometer.lever_b, float)
         s.odo_mean = np.array([float(config.odo_interval_mean)])

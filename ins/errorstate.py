@@ -559,7 +559,8 @@ def _log(k, code, y, S, nis, change, n_log, log_k, log_type, log_y, log_s, log_n
 def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     x, mem, bias, P, pxc, Pcc, est, c_hat, t_prev, t, gyro, accel, kind, vertical, h_ref, k1, k2,
     q_a, q_g, q_ba, tau_g, var_bg, hold_var,
-    vel_flag, vel_z, vel_sigma, zupt_oc, zaru_flag, zaru_sigma, rest_change, rest_var,
+    vel_flag, vel_z, vel_sigma, zupt_oc, still_q_a, zaru_flag, zaru_sigma, rest_change,
+    rest_var,
     nhc_flag, nhc_z, nhc_sigma, nhc_sigma_speed, nhc_lever, nhc_slip, gyro_sigma,
     odo_flag, odo_z, odo_sigma, odo_lever, odo_mean, odo_scale, odo_slip, gnss_flag, gnss_lla,
     gnss_sigma,
@@ -620,6 +621,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     hc_odo = np.zeros((1, nc))
     rows_nhc = np.array([1, 2])
     rows_odo = np.array([0])
+    q_a_k = np.empty(3)  # this step's accelerometer density^2 (still_q_a at a standstill)
     z1 = np.empty(1)
     z2 = np.empty(2)
     s1 = np.empty(1)
@@ -675,7 +677,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             # docstring, "Heading mode"): C_nb f_b at the step's start misses the turn
             # within the interval.
             fill_f_vpsi(F, mem[MEM_DV_N] / dt, mem[MEM_DV_N + 1] / dt, mem[MEM_DV_N + 2] / dt)
-            propagate_covariance(P, F, C, dt, q_a, q_g, q_ba, tau_g, var_bg, _PATTERN, A)
+            for i in range(3):
+                s_qa = still_q_a[k, i]
+                q_a_k[i] = s_qa if 0.0 < s_qa < q_a[i] else q_a[i]
+            propagate_covariance(P, F, C, dt, q_a_k, q_g, q_ba, tau_g, var_bg, _PATTERN, A)
             if vertical == 2:
                 for j in range(N_STATES):
                     P[2, j] = P[j, 2] = P[5, j] = P[j, 5] = 0.0

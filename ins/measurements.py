@@ -406,6 +406,10 @@ class Schedule:
     undithered A/D holds at rest changes:
     :meth:`ins.imu_model.ImuErrorModel.rest_offset_sigmas`). Per-sample values:
     ``vel_z`` (n, 3) m/s and ``vel_sigma`` (n, 3) (ZUPT: zeros and the ZUPT sigma),
+    ``still_q_a`` (n, 3) the accelerometer white-noise density^2 ((m/s^2)^2/Hz) of the step
+    that ends at sample k where it is > 0 (the samples' own at a standstill:
+    ``ins.aids.rest_accel_noise``; the filter takes the smaller of it and its own), 0: the
+    filter's own;
     ``zupt_oc`` (1,) > 0 when the velocity measurement is the observability-constrained ZUPT
     (:func:`zupt_model`; zero: the paper's ``H = [0 I 0]``),
     ``nhc_z`` (n, 2) m/s the body lateral and vertical velocity (zeros: the constraint),
@@ -431,6 +435,7 @@ class Schedule:
     vel_z: Array = _FILLED
     vel_sigma: Array = _FILLED
     zupt_oc: Array = _FILLED
+    still_q_a: Array = _FILLED
     zaru_flag: Array = _FILLED
     zaru_sigma: Array = _FILLED
     rest_change: Array = _FILLED
@@ -462,7 +467,8 @@ class Schedule:
     gate: Array = _FILLED
 
     _PER_SAMPLE = {
-        "vel_flag": (), "vel_z": (3,), "vel_sigma": (3,), "zaru_flag": (), "rest_change": (),
+        "vel_flag": (), "vel_z": (3,), "vel_sigma": (3,), "still_q_a": (3,), "zaru_flag": (),
+        "rest_change": (),
         "nhc_flag": (), "nhc_z": (2,),
         "odo_flag": (), "odo_z": (), "odo_sigma": (), "gnss_flag": (), "gnss_lla": (3,),
         "gnss_sigma": (3,), "mark_flag": (),
@@ -519,7 +525,8 @@ class Schedule:
     def arrays(self) -> tuple:
         """Return the arrays in the order of the filter kernel's arguments."""
         return (
-            self.vel_flag, self.vel_z, self.vel_sigma, self.zupt_oc, self.zaru_flag,
+            self.vel_flag, self.vel_z, self.vel_sigma, self.zupt_oc, self.still_q_a,
+            self.zaru_flag,
             self.zaru_sigma,
             self.rest_change, self.rest_var,
             self.nhc_flag, self.nhc_z, self.nhc_sigma, self.nhc_sigma_speed, self.nhc_lever,

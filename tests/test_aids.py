@@ -332,6 +332,50 @@ def test_a_scenario_names_a_bad_estimated_scale_factor():
         load_scenario("triangle-3-stops", ["nav.estimate_aid_params=nhc_y"])
 
 
+def test_zupts_are_spaced_within_each_standstill(drive):
+    t, gyro, accel, truth, still = drive
+    spaced = aids.AidConfig(zupt_interval_s=4 * DT)
+    s, _ = aids.build_schedule("zupt+nhc", t, gyro, accel, MODEL, standstill=still, config=spaced)
+    # the 4th, 8th, ... sample of every standstill; the ZARU at every one; no NHC there
+    pos = np.zeros(still.size, int)
+    for k in range(still.size):
+        pos[k] = (pos[k - 1] + 1 if k and still[k - 1] else 1) if still[k] else 0
+    assert still.sum() > 100 and np.array_equal(s.vel_flag, still & (pos % 4 == 0))
+    assert np.array_equal(s.zaru_flag, still) and not (s.nhc_flag & still).any()
+    assert np.array_equal(s.nhc_flag, ~still)
+    with pytest.raises(ValueError, match="zupt_interval_s = -0.1: expected"):
+        aids.build_schedule(
+            "zupt", t, gyro, accel, MODEL, standstill=still,
+            config=aids.AidConfig(zupt_interval_s=-0.1),
+        )  # fmt: skip
+
+
+def test_rest_noise_is_the_accelerometer_samples_own_variance():
+    rng = np.random.default_rng(3)
+    n, sd_x = 4000, 0.004
+    acc = np.zeros((n, 3))
+    acc[:, 0] = rng.normal(0.0, sd_x, n)  # dithered: its own noise
+    acc[:, 1] = 0.25  # a held A/D code: none, the floor of 1 % of the model's
+    acc[:, 2] = rng.normal(0.0, 1.0, n)  # far above the model: capped at the model's
+    q = aids.rest_accel_noise(acc, DT, 10.0, MODEL)
+    q_model = 2e-3**2
+    dof = 200  # 201 samples a window
+    lo, hi = chi2.ppf([1e-6, 1 - 1e-6], dof) / dof
+    inner = q[100:-100, 0]  # (the windows at the ends repeat the end samples)
+    assert np.all((inner > lo * sd_x**2 * DT) & (inner < hi * sd_x**2 * DT))
+    assert np.allclose(q[:, 1], 0.01 * q_model) and np.allclose(q[:, 2], q_model)
+    # only at the standstills, with the option on
+    still = np.zeros(n, bool)
+    still[1000:2000] = True
+    t = np.arange(1, n + 1) * DT
+    gyro = np.zeros((n, 3))
+    cfg = aids.AidConfig(rest_noise_window_s=10.0)
+    s, _ = aids.build_schedule("zupt", t, gyro, acc, MODEL, standstill=still, config=cfg)
+    assert np.allclose(s.still_q_a[still], q[still], rtol=1e-9) and not s.still_q_a[~still].any()
+    s0, _ = aids.build_schedule("zupt", t, gyro, acc, MODEL, standstill=still)
+    assert not s0.still_q_a.any()
+
+
 def test_schedule_wiring(drive):
     t, gyro, accel, truth, still = drive
     n = t.size

@@ -13,25 +13,31 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 3.03 / 2.73 / 2.68 (position, velocity, attitude; 3 expected), 95 / 47 / 99 % of
-the epochs in band; NIS means ZUPT 0.39 (3), ZARU 2.86 (3), NHC 1.19 (2), odometer 1.00 (1),
-0 / 95 / 35 / 87 % in band. On the ``paper-matched`` profile (the paper's error model exactly
-as the filter assumes it, no sensor chain) the same lines failed (velocity 53 %; NIS ZUPT 0,
-NHC 76, odometer 88 % in band): what fails them is the aids' models, not the chain.
-What is left: at rest the velocity NEES is 0.77 and the ZUPT NIS small, because the ZUPT
-sigma (1.5 mm/s) is 5-15 times what the car does where the detector fires (0.1 mm/s rms).
-A truthful sigma alone does not mend it: applied at every sample the ZUPT then tests one
-step of the velocity integration, and the three-sample rule of the point samples carries
-only 0.63 of a white sample's variance into one step (measured: the horizontal
-innovations 0.5 of their variance); an A/D that holds one code at rest has no noise at all
-(the paper's x accelerometer on seeds 1, 6, 8). The additive velocity error carries the
-second order v psi^2/2 of the heading error late in the run (NEES 5-8 over the last lap);
-the NHC's lateral sigma still exceeds its innovations.
+NEES means 3.12 / 3.08 / 2.88 (position, velocity, attitude; 3 expected), 93 / 55 / 100 % of
+the epochs in band; NIS means ZUPT 2.85 (3), ZARU 2.86 (3), NHC 1.21 (2), odometer 1.00 (1),
+87 / 95 / 37 / 87 % in band (this module's 99 % band: velocity NEES 65 %, NIS ZUPT 96, NHC
+53, odometer 92 %). On the ``paper-matched`` profile (the paper's error model exactly as
+the filter assumes it, no sensor chain) the same lines failed before the ZUPT below
+(velocity 53 %; NIS ZUPT 0, NHC 76, odometer 88 % in band): what fails them is the aids'
+models, not the chain.
+The ZUPT: where the detector fires the car stands to 0.1 mm/s rms, and the old sigma (1.5
+mm/s) gave a NIS of 0.39. A truthful sigma alone does not mend it: applied at every sample
+the ZUPT then tests one step of the velocity integration, and the three-sample rule of the
+point samples carries only 0.63 of a white sample's variance into one step (measured: the
+horizontal innovations 0.5 of their variance); and an A/D that holds one code at rest has
+no noise there at all (the paper's x accelerometer on seeds 1, 6, 8). Applied every 4th
+sample, with the accelerometer noise at rest from the samples themselves and a sigma of
+0.35 mm/s (``bench.trial.aiding_data``), its NIS is 2.85.
+What is left: the additive velocity error carries the second order v psi^2/2 of the
+heading error late in the run (velocity NEES 5-8 over the last lap), and the NHC's lateral
+sigma still exceeds its innovations.
 
 Ranking: the observability-constrained ZUPT (``ins.measurements.zupt_model``) orders this
 module's 30 seeds (zupt 2.090 > zupt+nhc 1.545 > zupt+nhc+odo 1.137 m; before it, with
 the paper's ``H = [0 I 0]``, 1.831, 1.917 and 1.499 m: zupt and zupt+nhc did not order),
 seeds 31-60 as well (2.270 > 1.915 > 1.139 m) and seeds 1-10 (2.745 > 1.405 > 0.772 m).
+With the spaced, truthful ZUPT above: 2.193 > 1.284 > 1.222 m (seeds 1-30), 2.314 > 1.843 >
+1.115 m (31-60), 2.778 > 1.186 > 0.815 m (1-10).
 The seeds' final errors spread far more than the steps between the medians (before it, the
 zupt+nhc less zupt difference had sd 1.6 m over 200 seeds), so the medians of 10 or 30
 seeds are a weak ranking: the report's 200 seeds and paired differences are the stronger
@@ -88,7 +94,7 @@ def test_nees_of_each_block_lies_in_the_chi_square_band(monte_carlo, block):
 @pytest.mark.parametrize(
     "name",
     [
-        pytest.param("nis_velocity", marks=NOT_YET),
+        "nis_velocity",
         "nis_zaru",
         pytest.param("nis_nhc", marks=NOT_YET),
         "nis_odometer",

@@ -393,6 +393,35 @@ def test_a_rest_offset_change_adds_its_variance_to_the_bias():
     np.testing.assert_allclose(sigmas[1][4:, 3:] - sigmas[0][4:, 3:], decay * var[3:], rtol=1e-6)
 
 
+def test_a_standstills_accelerometer_noise_replaces_the_models_in_the_propagation():
+    # A level car at rest, no updates, next to no gyro noise and a tiny P: the velocity
+    # variance grows by q_a dt per step, by the schedule's still_q_a where that is set and
+    # smaller than the filter's own (a larger one is not taken).
+    from ins.imu_model import ImuErrorModel
+
+    z3 = (0.0, 0.0, 0.0)
+    model = ImuErrorModel((1e-9,) * 3, z3, z3, (300.0,) * 3, (2e-3,) * 3, z3, z3, (300.0,) * 3)
+    noise = es.FilterNoise.from_error_model(model, floor=(1e-9, 1e-9))
+    x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+    g = float(earth.gravity(0.6, 10.0))
+    n, dt = 40, 0.05
+    t = np.arange(1, n + 1) * dt
+    q_a = noise.q_a
+    still_q = np.zeros((n, 3))
+    still_q[10:30] = q_a / 4.0  # samples 10-29: a quarter of the model's
+    still_q[10:30, 2] = 4.0 * q_a[2]  # down: larger than the model's, not taken
+    growth = []
+    for q in (np.zeros((n, 3)), still_q):
+        flt = es.ErrorStateFilter(x0, np.diag(np.full(15, 1e-14)), noise, t0=0.0, vertical="free")
+        f_b = np.tile([0.0, 0.0, -g], (n, 1))
+        out = flt.run(t, np.zeros((n, 3)), f_b, es.Schedule(n, still_q_a=q))
+        growth.append(np.diff(out.sigma[:, 3:6] ** 2, axis=0))  # row j: the step to sample j+1
+    np.testing.assert_allclose(growth[0][5:35], np.tile(q_a * dt, (30, 1)), rtol=1e-4)
+    expect = np.tile(q_a * dt, (n - 1, 1))
+    expect[9:29, :2] /= 4.0
+    np.testing.assert_allclose(growth[1][5:35], expect[5:35], rtol=1e-4)  # free vertical: 1e-5
+
+
 @pytest.mark.parametrize("speed", [0.0, 2.0, 4.0])
 def test_nhc_sigma_grows_with_the_forward_speed(speed):
     # A level car driving straight at a constant speed, next to no noise and a tiny P: the
