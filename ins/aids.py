@@ -99,9 +99,10 @@ def parse_aid_params(text: str) -> list[int]:
 class AidConfig:
     """Measurement noise and geometry of the aids that the IMU error model does not give."""
 
-    #: velocity of a standing car (suspension sway), m/s, as white noise at the sample
-    #: rate: the bench car's sway (0.0007-0.0009 m/s rms, correlated over ~0.1 s) acts like
-    #: white noise of 0.0011-0.0015 m/s (bench.odometer.constraint_stats, still_white_m_s)
+    #: velocity of a standing car (suspension sway), m/s, 1 sigma of one ZUPT. The default
+    #: is loose, for a ZUPT at every sample of an unknown vehicle; the bench car stands to
+    #: 0.1 mm/s rms where the detector fires (its settings, 0.35 mm/s every 0.2 s, are in
+    #: bench.trial.aiding_data)
     zupt_sigma_m_s: float = 0.0015
     #: time between ZUPT updates at a standstill, s (0: every sample; the ZARU stays at
     #: every sample). A tight ZUPT at every sample tests one step of the velocity

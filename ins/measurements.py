@@ -248,21 +248,15 @@ class Velocity:
 
 
 @dataclass(frozen=True)
-class Zupt:
+class Zupt(Velocity):
     """Observability-constrained ZUPT (:func:`zupt_model`); sigma (3,) m/s.
 
     Its nonlinear model is the true velocity turned into the estimate's heading,
     ``h = R_D(-psi_D) v_n`` (``psi_D`` the heading component of the error state, ``R_D(a)``
     the turn by ``a`` about the down axis): zero whenever the car stands, whatever the
-    heading error, like ``v_n`` itself. :func:`zupt_model`'s H is its exact Jacobian (tests).
+    heading error, like ``v_n`` itself. At the estimate it predicts ``v_n`` (:meth:`h`, as
+    :class:`Velocity`); :func:`zupt_model`'s H is that model's exact Jacobian (tests).
     """
-
-    sigma: ArrayLike = 0.01
-    code = VELOCITY
-
-    def h(self, x: Array, bias: Array, omega_m: Array) -> Array:
-        """Predicted v_n (3,) (at the estimate the heading error is zero)."""
-        return np.asarray(x[3:6], dtype=float)
 
     def evaluate(self, x: Array, bias: Array, omega_m: Array, z: ArrayLike = (0.0, 0.0, 0.0)):
         """Innovation y (3,), H (3, 15), R (3, 3)."""

@@ -367,12 +367,19 @@ def test_a_gyro_scale_factor_error_grows_the_heading_sigma_with_the_turned_angle
     assert out.sigma[-1, 6] < 1e-3 and out.sigma[-1, 7] < 1e-3
 
 
-def test_a_rest_offset_change_adds_its_variance_to_the_bias():
+def _quiet_noise(accel_density=1e-9):
+    """Filter noise of an IMU with next to no errors (white accelerometer noise as given)."""
     from ins.imu_model import ImuErrorModel
 
     z3 = (0.0, 0.0, 0.0)
-    model = ImuErrorModel((1e-9,) * 3, z3, z3, (300.0,) * 3, (1e-9,) * 3, z3, z3, (300.0,) * 3)
-    noise = es.FilterNoise.from_error_model(model, floor=(1e-9, 1e-9))
+    model = ImuErrorModel(
+        (1e-9,) * 3, z3, z3, (300.0,) * 3, (accel_density,) * 3, z3, z3, (300.0,) * 3
+    )
+    return es.FilterNoise.from_error_model(model, floor=(1e-9, 1e-9))
+
+
+def test_a_rest_offset_change_adds_its_variance_to_the_bias():
+    noise = _quiet_noise()
     x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
     g = float(earth.gravity(0.6, 10.0))
     n = 10
@@ -397,11 +404,7 @@ def test_a_standstills_accelerometer_noise_replaces_the_models_in_the_propagatio
     # A level car at rest, no updates, next to no gyro noise and a tiny P: the velocity
     # variance grows by q_a dt per step, by the schedule's still_q_a where that is set and
     # smaller than the filter's own (a larger one is not taken).
-    from ins.imu_model import ImuErrorModel
-
-    z3 = (0.0, 0.0, 0.0)
-    model = ImuErrorModel((1e-9,) * 3, z3, z3, (300.0,) * 3, (2e-3,) * 3, z3, z3, (300.0,) * 3)
-    noise = es.FilterNoise.from_error_model(model, floor=(1e-9, 1e-9))
+    noise = _quiet_noise(accel_density=2e-3)
     x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
     g = float(earth.gravity(0.6, 10.0))
     n, dt = 40, 0.05
@@ -426,11 +429,7 @@ def test_a_standstills_accelerometer_noise_replaces_the_models_in_the_propagatio
 def test_nhc_sigma_grows_with_the_forward_speed(speed):
     # A level car driving straight at a constant speed, next to no noise and a tiny P: the
     # NHC's innovation sigma is its R, nhc_sigma + nhc_sigma_speed |v_x| per row.
-    from ins.imu_model import ImuErrorModel
-
-    z3 = (0.0, 0.0, 0.0)
-    model = ImuErrorModel((1e-9,) * 3, z3, z3, (300.0,) * 3, (1e-9,) * 3, z3, z3, (300.0,) * 3)
-    noise = es.FilterNoise.from_error_model(model, floor=(1e-9, 1e-9))
+    noise = _quiet_noise()
     x0 = sd.initial_state(0.6, 0.2, 10.0, [speed, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
     g = float(earth.gravity(0.6, 10.0))
     n = 20
@@ -451,11 +450,7 @@ def test_propagation_carries_the_heading_mode_and_gains_no_heading_information()
     # (Phi N_k = N_k+1). Only the Earth and transport rates may add a trace (measured 9e-6
     # per step). With F_vpsi from C_nb f_b at the step's start, it grew 2.2e-4 per step:
     # a 20 Hz interval turns the car by 0.86 deg here.
-    from ins.imu_model import ImuErrorModel
-
-    z3 = (0.0, 0.0, 0.0)
-    model = ImuErrorModel((1e-9,) * 3, z3, z3, (300.0,) * 3, (1e-9,) * 3, z3, z3, (300.0,) * 3)
-    noise = es.FilterNoise.from_error_model(model, floor=(1e-9, 1e-9))
+    noise = _quiet_noise()
     u, rate, n, dt = 4.0, 0.3, 400, 0.05
     x0 = sd.initial_state(0.6, 0.2, 10.0, [u, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
     g = float(earth.gravity(0.6, 10.0))
