@@ -33,7 +33,7 @@ from scipy.stats import chi2
 from ins import earth
 from ins import errorstate as es
 from ins.atomic import atomic_write
-from ins.detect import StandstillDetector
+from ins.detect import StandstillDetector, runs
 from ins.imu_model import ImuErrorModel
 from ins.measurements import TYPE_NAMES, TYPE_UNITS, Schedule
 from ins.strapdown import KINDS, NavSolution
@@ -224,20 +224,17 @@ def gyro_sample_sigma(model: ImuErrorModel, dt: float) -> Array:
     return np.asarray(model.sample_sigmas(dt)[0], float)
 
 
-def _every(interval_s: float, dt: float) -> int:
-    """Return the samples between updates ``interval_s`` apart (at least 1)."""
-    return max(1, int(round(interval_s / dt)))
+def _seconds(config: AidConfig, key: str) -> float:
+    """Return ``config.<key>``, a number of seconds >= 0 (else a ValueError naming it)."""
+    v = getattr(config, key)
+    if not v >= 0.0:
+        raise ValueError(f"{key} = {v!r}: expected a number of seconds >= 0")
+    return float(v)
 
 
-def _position_in_run(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
-    """Return the 1-based position of each ``True`` sample in its run of ``True`` (0 else)."""
-    m = np.asarray(mask, bool)
-    if not m.size:
-        return np.zeros(0, np.int64)
-    count = np.cumsum(m)
-    # the count just before each run starts, carried over the run
-    before = np.maximum.accumulate(np.where(m, 0, count))
-    return np.where(m, count - before, 0).astype(np.int64)
+def _every(config: AidConfig, key: str, dt: float) -> int:
+    """Return the samples between updates ``config.<key>`` seconds apart (at least 1)."""
+    return max(1, int(round(_seconds(config, key) / dt)))
 
 
 def rest_accel_noise(accel: ArrayLike, dt: float, window_s: float, model: ImuErrorModel) -> Array:
@@ -303,16 +300,13 @@ def build_schedule(
         s.rest_change[0] = not still[0]
         s.rest_var = rest_var
     if names & {"paper", "zupt"}:
-        for key in ("zupt_interval_s", "rest_noise_window_s"):
-            if not getattr(config, key) >= 0.0:
-                raise ValueError(
-                    f"{key} = {getattr(config, key)!r}: expected a number of seconds >= 0"
-                )
-        every = _every(config.zupt_interval_s, dt)
-        s.vel_flag[:] = still & (_position_in_run(still) % every == 0)
+        every = _every(config, "zupt_interval_s", dt)
+        for a, b in runs(still):  # the every-th, 2 every-th, ... sample of each standstill
+            s.vel_flag[a + every - 1 : b : every] = True
         s.vel_sigma[:] = config.zupt_sigma_m_s
-        if config.rest_noise_window_s > 0.0:
-            q = rest_accel_noise(accel, dt, config.rest_noise_window_s, model)
+        window_s = _seconds(config, "rest_noise_window_s")
+        if window_s > 0.0:
+            q = rest_accel_noise(accel, dt, window_s, model)
             s.still_q_a[still] = q[still]
         # zupt: observability-constrained standstill updates (ins.measurements.zupt_model);
         # paper: the paper's H = [0 I 0].
@@ -321,11 +315,7 @@ def build_schedule(
         s.zaru_flag[:] = still
         s.zaru_sigma = np.hypot(s.gyro_sigma, config.zaru_extra_rad_s)
     if "nhc" in names:
-        if not config.nhc_interval_s >= 0.0:
-            raise ValueError(
-                f"nhc_interval_s = {config.nhc_interval_s!r}: expected a number of seconds >= 0"
-            )
-        every = _every(config.nhc_interval_s, dt)
+        every = _every(config, "nhc_interval_s", dt)
         s.nhc_flag[:] = np.logical_not(still) & (np.arange(n) % every == 0)
         s.nhc_sigma = np.asarray(config.nhc_sigma_m_s, float)
         s.nhc_sigma_speed = np.asarray(config.nhc_sigma_per_speed, float)

@@ -520,9 +520,7 @@ class Schedule:
         """Return the arrays in the order of the filter kernel's arguments."""
         return (
             self.vel_flag, self.vel_z, self.vel_sigma, self.zupt_oc, self.still_q_a,
-            self.zaru_flag,
-            self.zaru_sigma,
-            self.rest_change, self.rest_var,
+            self.zaru_flag, self.zaru_sigma, self.rest_change, self.rest_var,
             self.nhc_flag, self.nhc_z, self.nhc_sigma, self.nhc_sigma_speed, self.nhc_lever,
             self.nhc_slip,
             self.gyro_sigma, self.odo_flag, self.odo_z,
