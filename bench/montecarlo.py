@@ -32,6 +32,20 @@ BLOCKS = {"position": slice(0, 3), "velocity": slice(3, 6), "attitude": slice(6,
 #: a diagnostic beside the blocks: the velocity NEES in rotation-consistent coordinates
 #: (:func:`rotation_consistent_velocity`)
 VELOCITY_RC = "velocity_rotation_consistent"
+#: diagnostics per axis, ``e_i^2 / P_ii`` (1 dof; :func:`axis_errors`): position and
+#: velocity along the track, across it (to the right) and down; attitude about the
+#: estimate's body axes
+AXES = {
+    "position": ("along", "across", "down"),
+    "velocity": ("along", "across", "down"),
+    "attitude": ("roll", "pitch", "yaw"),
+}
+AXIS_SERIES = tuple(f"{b}_{a}" for b, names in AXES.items() for a in names)
+#: true horizontal speed below which an epoch counts as at rest (per-axis split), m/s
+REST_SPEED_M_S = 0.005
+#: true horizontal speed from which the track frame follows the velocity (slower: the
+#: body's heading), and from which an epoch counts as moving, m/s
+MOVING_SPEED_M_S = 0.3
 
 
 def truth_at(truth: Any, t: np.ndarray) -> np.ndarray:
@@ -78,10 +92,38 @@ def rotation_consistent_velocity(
     return np.asarray(v_hat_n, float) - turned, T @ P @ T.T
 
 
+def axis_errors(x_hat: np.ndarray, v_n: np.ndarray, e: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Normalised squared errors ``e_i^2 / P_ii`` (9,) per axis, in :data:`AXIS_SERIES` order.
+
+    ``x_hat`` (10,) the estimate, ``v_n`` (3,) the true velocity, ``e`` and ``P`` the
+    error (``ins.errorstate.error_between``) and covariance (>= 9). Position and velocity
+    are resolved along the track (the true horizontal velocity's direction, or the
+    estimate's heading below :data:`MOVING_SPEED_M_S`), across it and down; the attitude
+    error about the estimate's body axes, ``C_bn psi``. A consistent filter gives 1 on
+    average on every axis; the blocks' NEES hide an axis that is off when another is off
+    the other way.
+    """
+    from ins.attitude import dcm_from_quat
+
+    C = dcm_from_quat(x_hat[6:10])
+    vh = np.array([v_n[0], v_n[1], 0.0])
+    speed = float(np.hypot(vh[0], vh[1]))
+    a = vh / speed if speed >= MOVING_SPEED_M_S else np.array([C[0, 0], C[1, 0], 0.0])
+    a /= np.linalg.norm(a)
+    T = np.array([a, [-a[1], a[0], 0.0], [0.0, 0.0, 1.0]])
+    out = np.empty(9)
+    for j, (sl, R) in enumerate(((slice(0, 3), T), (slice(3, 6), T), (slice(6, 9), C.T))):
+        ej = R @ e[sl]
+        out[3 * j : 3 * j + 3] = ej**2 / np.diag(R @ P[sl, sl] @ R.T)
+    return out
+
+
 def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
     """Per-epoch NEES of the position, velocity and attitude blocks (epochs ``stride`` apart).
 
-    Also the diagnostic :data:`VELOCITY_RC` (:func:`rotation_consistent_velocity`).
+    Also the diagnostic :data:`VELOCITY_RC` (:func:`rotation_consistent_velocity`), the
+    per-axis :data:`AXIS_SERIES` (:func:`axis_errors`) and ``speed_m_s``, the true
+    horizontal speed.
     """
     from ins import errorstate
 
@@ -93,6 +135,7 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
     idx = np.flatnonzero(sol.t >= run.t_start - 1e-9)[::stride]
     x_truth = truth_at(truth, sol.t[idx])
     out = {name: np.empty(len(idx)) for name in (*BLOCKS, VELOCITY_RC)}
+    axes = np.empty((len(idx), len(AXIS_SERIES)))
     states = sol.states
     for j, i in enumerate(idx):
         e = errorstate.error_between(states[i], np.zeros(6), x_truth[j], np.zeros(6))
@@ -101,6 +144,10 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
             out[name][j] = float(e[sl] @ np.linalg.solve(P, e[sl]))
         ev, Pv = rotation_consistent_velocity(states[i][3:6], x_truth[j][3:6], e, res.P[i][:9, :9])
         out[VELOCITY_RC][j] = float(ev @ np.linalg.solve(Pv, ev))
+        axes[j] = axis_errors(states[i], x_truth[j][3:6], e, res.P[i])
+    for k, name in enumerate(AXIS_SERIES):
+        out[name] = axes[:, k]
+    out["speed_m_s"] = np.hypot(x_truth[:, 3], x_truth[:, 4])
     out["t"] = sol.t[idx]
     return out
 
@@ -210,6 +257,38 @@ def band_fraction(values: np.ndarray, dof: int, runs: int, p: float = 0.95) -> f
     return float(np.mean((v >= lo) & (v <= hi)))
 
 
+def axis_summary(nees: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
+    """Per axis (:data:`AXIS_SERIES`) over the runs' ``nees`` series: where the error lies.
+
+    For each axis the mean of the run-averaged ``e^2 / P`` over all epochs, over the
+    moving ones (true speed from :data:`MOVING_SPEED_M_S` on every run) and over those at
+    rest (below :data:`REST_SPEED_M_S` on every run), each 1 for a consistent filter, and
+    the share of epochs inside the two-sided band (1 dof). Empty when a run lacks them
+    (results from before they were recorded).
+    """
+    if not nees or any(any(k not in r for k in (*AXIS_SERIES, "speed_m_s")) for r in nees):
+        return {}
+    n = min(len(r["t"]) for r in nees)
+    speed = np.array([r["speed_m_s"][:n] for r in nees])
+    moving = np.all(speed >= MOVING_SPEED_M_S, axis=0)
+    rest = np.all(speed < REST_SPEED_M_S, axis=0)
+
+    def mean(v: np.ndarray, m: np.ndarray) -> float | None:
+        return float(np.mean(v[m])) if m.any() else None
+
+    out: dict[str, Any] = {}
+    for name in AXIS_SERIES:
+        avg = np.mean([r[name][:n] for r in nees], axis=0)
+        out[name] = {
+            "mean": float(np.mean(avg)),
+            "moving": mean(avg, moving),
+            "rest": mean(avg, rest),
+            "band_fraction": band_fraction(avg, 1, len(nees), p),
+        }
+    out["epochs"] = {"all": n, "moving": int(moving.sum()), "rest": int(rest.sum())}
+    return out
+
+
 def _updates_summary(per_seed: list[Any]) -> dict[str, Any]:
     """Over the seeds, per aid type: what its updates did (``metrics.json``'s ``updates``).
 
@@ -303,6 +382,9 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
                 cons[f"nis_{name}"] = {"mean": float(np.mean(vals)), "dim": dim,
                                        "band_fraction": band_fraction(vals, dim, len(per), p)}
             summ["consistency"] = cons
+            axes = axis_summary([r["aids"][aids]["nees"] for r in results], p)
+            if axes:
+                summ["consistency_axes"] = axes
         out["aids"][aids] = summ
     out["paired"] = {k: paired_differences(results, k) for k in ("final_error_m", "twodrms_m")}
     return out

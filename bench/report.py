@@ -214,6 +214,28 @@ def make_report(
         for k, v in c.items():
             lines.append(f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['band_fraction'], 3)} |")
         lines += ["", figure_note]
+        ax = cons["aids"]["zupt+nhc+odo"].get("consistency_axes")
+        if ax:
+            from bench.montecarlo import AXIS_SERIES, MOVING_SPEED_M_S, REST_SPEED_M_S
+
+            ep = ax["epochs"]
+            lines += [
+                "",
+                "Per axis, `e^2 / sigma^2` (1 expected; above 1: the filter claims too much):",
+                "position and velocity along the track, across it and down, the attitude about",
+                f"the body axes. Moving: {ep['moving']} of the {ep['all']} epochs, true speed",
+                f"from {MOVING_SPEED_M_S:g} m/s on every seed; at rest: {ep['rest']}, below",
+                f"{REST_SPEED_M_S * 1e3:g} mm/s on every seed.",
+                "",
+                "| axis | all epochs | moving | at rest | epochs inside the band (1 dof) |",
+                "|---|---|---|---|---|",
+            ]
+            for k in AXIS_SERIES:
+                v = ax[k]
+                lines.append(
+                    f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['moving'], 2)} | "
+                    f"{_fmt(v['rest'], 2)} | {_fmt(v['band_fraction'], 3)} |"
+                )
     if ordering_seeds:
         ordr = _mc("triangle-3-stops", ordering_seeds, ORDERING_AIDS, [], work / "ordering")
         data["ordering"] = ordr

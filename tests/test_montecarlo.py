@@ -84,3 +84,59 @@ def test_the_fingerprint_changes_with_the_mujoco_version(monkeypatch):
     assert montecarlo.fingerprint(scenario) == before
     monkeypatch.setattr(versions, "versions", lambda: {**ours, "mujoco": "0.0.0"})
     assert montecarlo.fingerprint(scenario) != before
+
+
+def test_axis_errors_resolve_each_block_along_the_track_and_the_body_axes():
+    from bench.montecarlo import AXIS_SERIES, axis_errors
+
+    rng = np.random.default_rng(11)
+    v = np.array([2.0, 2.0, 0.05])  # true velocity: the track heads north-east
+    along = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    T = np.array([along, [-along[1], along[0], 0.0], [0.0, 0.0, 1.0]])
+    C_bn = Rotation.from_euler("ZYX", [2.5, -0.01, 0.02]).as_matrix().T  # scipy: the oracle
+    e = rng.normal(size=9) * 0.1
+    sig = rng.uniform(0.05, 0.2, 9)
+    P = np.zeros((15, 15))
+    # covariances diagonal in the track frame (position, velocity) and the body frame
+    for j, R in enumerate((T, T, C_bn)):
+        P[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] = R.T @ np.diag(sig[3 * j : 3 * j + 3] ** 2) @ R
+    P[9:, 9:] = np.eye(6)
+    got = axis_errors(X_HAT, v, e, P)
+    want = np.r_[T @ e[0:3], T @ e[3:6], C_bn @ e[6:9]] ** 2 / sig**2
+    assert got == pytest.approx(want, rel=1e-9)
+    assert len(AXIS_SERIES) == 9 and AXIS_SERIES[3] == "velocity_along"
+    # diagonal in the frame of the axes, they sum to the block's NEES
+    for j in range(3):
+        sl = slice(3 * j, 3 * j + 3)
+        assert got[sl].sum() == pytest.approx(e[sl] @ np.linalg.solve(P[sl, sl], e[sl]), rel=1e-9)
+    # slower than MOVING_SPEED_M_S the track is the estimate's heading (2.5 rad)
+    slow = axis_errors(X_HAT, np.array([0.01, -0.02, 0.0]), e, np.eye(15))
+    head = np.array([np.cos(2.5), np.sin(2.5), 0.0])
+    assert slow[3] == pytest.approx((head @ e[3:6]) ** 2, rel=1e-6)
+
+
+def test_axis_summary_splits_moving_and_rest_epochs():
+    from bench.montecarlo import AXIS_SERIES, axis_summary
+
+    t = np.arange(6.0)
+    speed = [0.0, 0.0, 1.0, 2.0, 2.0, 0.1]
+    runs = []
+    for scale in (0.5, 1.5):  # two runs: their average is 1 everywhere but on one axis
+        r = {"t": t.tolist(), "speed_m_s": speed}
+        for name in AXIS_SERIES:
+            r[name] = (np.ones(6) * scale).tolist()
+        r["velocity_across"] = [scale * 5.0] * 6
+        runs.append(r)
+    s = axis_summary(runs)
+    assert s["epochs"] == {"all": 6, "moving": 3, "rest": 2}
+    assert s["position_along"]["mean"] == pytest.approx(1.0)
+    assert s["velocity_across"]["moving"] == pytest.approx(5.0)
+    assert s["velocity_across"]["rest"] == pytest.approx(5.0)
+    # 2 runs x 1 dof: the band holds 1 and not 5 (chi2(2)/2 at 97.5 %: 3.69)
+    from scipy.stats import chi2
+
+    lo, hi = chi2.ppf([0.025, 0.975], 2) / 2
+    assert lo < 1.0 < hi and s["position_along"]["band_fraction"] == 1.0
+    assert hi < 5.0 and s["velocity_across"]["band_fraction"] == 0.0
+    del runs[1]["attitude_yaw"]  # a run from before the axes were recorded
+    assert axis_summary(runs) == {}
