@@ -930,3 +930,70 @@ def test_aid_model_parameters_off_leave_the_filter_as_it_was(drive):
         aids.build_schedule("zupt+nhc", t, gyro, accel, MODEL, standstill=still, config=no_prior)
     with pytest.raises(ValueError, match="estimate_aid_params"):
         aids.parse_aid_params("nhc_x+nhc_z")
+
+
+def test_the_consider_covariance_carries_the_error_each_parameter_causes():
+    """Schmidt's contract: ``pxc Pcc^-1 c`` is the error that consider parameters ``c`` cause.
+
+    The corner-stop drive with ZUPT, ZARU and the odometer at its lever arm, noiseless but
+    for the gyro scale factors and misalignments, which the filter considers (1 % and 5
+    mrad) and never estimates. The filter is linear in them to first order, with gains
+    that do not depend on the data, so at every epoch its error must be ``pxc`` over ``Pcc``
+    times the drawn parameters: through the propagation, the masked updates at the stops,
+    the odometer's lever columns and the heading-frame reset. A missing or misplaced term
+    breaks the match; a wrong sigma alone does not (``Pcc`` divides it out). Measured:
+    slopes 1.006 / 1.001 / 0.992, residuals 0.7 / 0.5 / 0.8 %.
+
+    With the NHC as well the match is looser, and measured so: slopes 1.15-1.26, residuals
+    15-24 %. Two approximations, each measured by removing it: the lever columns take the
+    rate of two samples back (ins.consider.lever_consider_columns; with the lever term's
+    own rate the scale factors match to 0.5 %), and the velocity rows of the consider
+    propagation miss the half step over which the attitude error grows within a step
+    (``dv += dt/2 [f x] G_psi``; with it the misalignments match to 5 %). Neither moves
+    the bench: with the half step, triangle-3-stops (seeds 1-30) ends at 1.203 m against
+    1.222 m for zupt+nhc+odo, with every NEES and NIS within 0.01.
+    """
+    n = int(_corner_segments()[1] / DT)
+    t = np.arange(1, n + 1) * DT
+    gyro_true, accel_true = _true_samples(n, _corner_profile)
+    q0 = attitude.quat_from_euler(0.0, 0.0, YAW0)
+    truth = sd.integrate(t, gyro_true, accel_true, LAT, LON, ALT, [0, 0, 0], q0, t0=0.0,
+                         vertical="free")  # fmt: skip
+    still = _corner_profile(t)[0] == 0
+    model = dataclasses.replace(
+        MODEL, gyro_scale_factor_ppm=(CORNER_SF * 1e6,) * 3, gyro_misalignment_rad=(5e-3,) * 3
+    )
+    noise = es.FilterNoise.from_error_model(model)
+    zero = {key: 0.0 * v for key, v in SIG.items()}
+    meas = _measurements(truth, gyro_true, still, np.random.default_rng(0), zero, _corner_profile)
+    sch = _schedule(still, meas, n)
+    sch.gnss_flag[:] = False
+    sch.nhc_flag[:] = False
+    pairs = [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)]
+    rng = np.random.default_rng(7)
+    c = np.zeros(10)
+    c[1:4] = rng.normal(0.0, CORNER_SF, 3)
+    c[4:10] = rng.normal(0.0, 5e-3, 6)
+    M = np.eye(3) + np.diag(c[1:4])
+    for q, (i, j) in enumerate(pairs):
+        M[i, j] = c[4 + q]
+    runs = []
+    for gyro in (gyro_true, gyro_true @ M.T):
+        f = es.ErrorStateFilter(truth.states[0], SIG0.covariance(YAW0), noise, t0=0.0,
+                                vertical="free")  # fmt: skip
+        k, err, pred = 20, [], []
+        for a in range(0, n, k):
+            out = f.run(t[a : a + k], gyro[a : a + k], accel_true[a : a + k], sch.slice(a, a + k))
+            err.append(_errors(out.x[-1:], out.bias[-1:], truth.states[a + k : a + k + 1],
+                               np.zeros((1, 6)))[0, :9])  # fmt: skip
+            pred.append(f.pxc[:9, 1:10] @ (c[1:10] / np.diag(f.Pcc)[1:10]))
+        runs.append((np.array(err), np.array(pred)))
+    (e0, _), (e1, p1) = runs
+    assert np.abs(e0).max() < 1e-3  # without the parameters: next to no error
+    moving = ~still[np.arange(k - 1, n, k)]
+    for sl, name in ((slice(0, 3), "position"), (slice(3, 6), "velocity"), (slice(6, 9), "att")):
+        a, p = (e1 - e0)[moving, sl].ravel(), p1[moving, sl].ravel()
+        assert np.sqrt(np.mean(a**2)) > 100 * np.abs(e0[:, sl]).max(), name  # a real effect
+        slope = (p @ a) / (p @ p)
+        resid = np.sqrt(np.mean((a - p) ** 2) / np.mean(a**2))
+        assert abs(slope - 1.0) < 0.03 and resid < 0.03, (name, slope, resid)
