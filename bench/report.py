@@ -45,6 +45,30 @@ def _fmt(v: Any, digits: int = 3) -> str:
     return "-" if v is None else f"{v:.{digits}f}"
 
 
+def axis_table(ax: dict[str, Any]) -> list[str]:
+    """Markdown lines of a per-axis consistency summary (``bench.montecarlo.axis_summary``)."""
+    from bench.montecarlo import AXIS_SERIES, MOVING_SPEED_M_S, REST_SPEED_M_S
+
+    ep = ax["epochs"]
+    lines = [
+        "Per axis, `e^2 / sigma^2` (1 expected; above 1: the filter claims too much):",
+        "position and velocity along the track, across it and down, the attitude about",
+        f"the body axes. Moving: {ep['moving']} of the {ep['all']} epochs, true speed",
+        f"from {MOVING_SPEED_M_S:g} m/s on every seed; at rest: {ep['rest']}, below",
+        f"{REST_SPEED_M_S * 1e3:g} mm/s on every seed.",
+        "",
+        "| axis | all epochs | moving | at rest | epochs inside the band (1 dof) |",
+        "|---|---|---|---|---|",
+    ]
+    for k in AXIS_SERIES:
+        v = ax[k]
+        lines.append(
+            f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['moving'], 2)} | "
+            f"{_fmt(v['rest'], 2)} | {_fmt(v['band_fraction'], 3)} |"
+        )
+    return lines
+
+
 def paired_cell(p: dict[str, Any] | None) -> str:
     """``bench.montecarlo.paired_differences`` entry as ``-0.28 +- 0.22 (33/60)``; ``-`` if none."""
     if not p or not p.get("n"):
@@ -216,26 +240,7 @@ def make_report(
         lines += ["", figure_note]
         ax = cons["aids"]["zupt+nhc+odo"].get("consistency_axes")
         if ax:
-            from bench.montecarlo import AXIS_SERIES, MOVING_SPEED_M_S, REST_SPEED_M_S
-
-            ep = ax["epochs"]
-            lines += [
-                "",
-                "Per axis, `e^2 / sigma^2` (1 expected; above 1: the filter claims too much):",
-                "position and velocity along the track, across it and down, the attitude about",
-                f"the body axes. Moving: {ep['moving']} of the {ep['all']} epochs, true speed",
-                f"from {MOVING_SPEED_M_S:g} m/s on every seed; at rest: {ep['rest']}, below",
-                f"{REST_SPEED_M_S * 1e3:g} mm/s on every seed.",
-                "",
-                "| axis | all epochs | moving | at rest | epochs inside the band (1 dof) |",
-                "|---|---|---|---|---|",
-            ]
-            for k in AXIS_SERIES:
-                v = ax[k]
-                lines.append(
-                    f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['moving'], 2)} | "
-                    f"{_fmt(v['rest'], 2)} | {_fmt(v['band_fraction'], 3)} |"
-                )
+            lines += ["", *axis_table(ax)]
     if ordering_seeds:
         ordr = _mc("triangle-3-stops", ordering_seeds, ORDERING_AIDS, [], work / "ordering")
         data["ordering"] = ordr

@@ -140,3 +140,17 @@ def test_axis_summary_splits_moving_and_rest_epochs():
     assert hi < 5.0 and s["velocity_across"]["band_fraction"] == 0.0
     del runs[1]["attitude_yaw"]  # a run from before the axes were recorded
     assert axis_summary(runs) == {}
+
+
+def test_the_report_tabulates_the_axes():
+    from bench.montecarlo import AXIS_SERIES
+    from bench.report import axis_table
+
+    ax = {k: {"mean": 1.0 + i, "moving": None, "rest": 0.5, "band_fraction": 0.25}
+          for i, k in enumerate(AXIS_SERIES)}  # fmt: skip
+    ax["epochs"] = {"all": 10, "moving": 0, "rest": 4}
+    lines = axis_table(ax)
+    rows = [ln for ln in lines if ln.startswith("| ") and not ln.startswith("| axis")]
+    assert [r.split(" | ")[0][2:] for r in rows] == list(AXIS_SERIES)
+    assert rows[8] == "| attitude_yaw | 9.00 | - | 0.50 | 0.250 |"  # no moving epoch: "-"
+    assert "0 of the 10 epochs" in " ".join(lines)
