@@ -92,21 +92,23 @@ def rotation_consistent_velocity(
     return np.asarray(v_hat_n, float) - turned, T @ P @ T.T
 
 
-def axis_errors(x_hat: np.ndarray, v_n: np.ndarray, e: np.ndarray, P: np.ndarray) -> np.ndarray:
+def axis_errors(x_hat: np.ndarray, e: np.ndarray, P: np.ndarray) -> np.ndarray:
     """Normalised squared errors ``e_i^2 / P_ii`` (9,) per axis, in :data:`AXIS_SERIES` order.
 
-    ``x_hat`` (10,) the estimate, ``v_n`` (3,) the true velocity, ``e`` and ``P`` the
-    error (``ins.errorstate.error_between``) and covariance (>= 9). Position and velocity
-    are resolved along the track (the true horizontal velocity's direction, or the
-    estimate's heading below :data:`MOVING_SPEED_M_S`), across it and down; the attitude
-    error about the estimate's body axes, ``C_bn psi``. A consistent filter gives 1 on
-    average on every axis; the blocks' NEES hide an axis that is off when another is off
-    the other way.
+    ``x_hat`` (10,) the estimate, ``e`` and ``P`` its error (``ins.errorstate.error_between``)
+    and covariance (>= 9). Position and velocity are resolved along the estimated track
+    (the estimate's horizontal velocity, or its heading below :data:`MOVING_SPEED_M_S`),
+    across it and down: the axes the filter's covariance lies along, narrow along the
+    track where the odometer holds the speed, long across it where the heading is
+    unobserved. (Along the true track instead, a heading error tilts the long axis into
+    it and hides an error along it.) The attitude error is resolved about the estimate's
+    body axes, ``C_bn psi``. A consistent filter gives 1 on average on every axis; the
+    blocks' NEES hide an axis that is off when another is off the other way.
     """
     from ins.attitude import dcm_from_quat
 
     C = dcm_from_quat(x_hat[6:10])
-    vh = np.array([v_n[0], v_n[1], 0.0])
+    vh = np.array([x_hat[3], x_hat[4], 0.0])
     speed = float(np.hypot(vh[0], vh[1]))
     a = vh / speed if speed >= MOVING_SPEED_M_S else np.array([C[0, 0], C[1, 0], 0.0])
     a /= np.linalg.norm(a)
@@ -144,7 +146,7 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
             out[name][j] = float(e[sl] @ np.linalg.solve(P, e[sl]))
         ev, Pv = rotation_consistent_velocity(states[i][3:6], x_truth[j][3:6], e, res.P[i][:9, :9])
         out[VELOCITY_RC][j] = float(ev @ np.linalg.solve(Pv, ev))
-        axes[j] = axis_errors(states[i], x_truth[j][3:6], e, res.P[i])
+        axes[j] = axis_errors(states[i], e, res.P[i])
     for k, name in enumerate(AXIS_SERIES):
         out[name] = axes[:, k]
     out["speed_m_s"] = np.hypot(x_truth[:, 3], x_truth[:, 4])

@@ -90,8 +90,7 @@ def test_axis_errors_resolve_each_block_along_the_track_and_the_body_axes():
     from bench.montecarlo import AXIS_SERIES, axis_errors
 
     rng = np.random.default_rng(11)
-    v = np.array([2.0, 2.0, 0.05])  # true velocity: the track heads north-east
-    along = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    along = np.array([X_HAT[3], X_HAT[4], 0.0]) / np.hypot(X_HAT[3], X_HAT[4])  # estimated
     T = np.array([along, [-along[1], along[0], 0.0], [0.0, 0.0, 1.0]])
     C_bn = Rotation.from_euler("ZYX", [2.5, -0.01, 0.02]).as_matrix().T  # scipy: the oracle
     e = rng.normal(size=9) * 0.1
@@ -101,7 +100,7 @@ def test_axis_errors_resolve_each_block_along_the_track_and_the_body_axes():
     for j, R in enumerate((T, T, C_bn)):
         P[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] = R.T @ np.diag(sig[3 * j : 3 * j + 3] ** 2) @ R
     P[9:, 9:] = np.eye(6)
-    got = axis_errors(X_HAT, v, e, P)
+    got = axis_errors(X_HAT, e, P)
     want = np.r_[T @ e[0:3], T @ e[3:6], C_bn @ e[6:9]] ** 2 / sig**2
     assert got == pytest.approx(want, rel=1e-9)
     assert len(AXIS_SERIES) == 9 and AXIS_SERIES[3] == "velocity_along"
@@ -110,9 +109,10 @@ def test_axis_errors_resolve_each_block_along_the_track_and_the_body_axes():
         sl = slice(3 * j, 3 * j + 3)
         assert got[sl].sum() == pytest.approx(e[sl] @ np.linalg.solve(P[sl, sl], e[sl]), rel=1e-9)
     # slower than MOVING_SPEED_M_S the track is the estimate's heading (2.5 rad)
-    slow = axis_errors(X_HAT, np.array([0.01, -0.02, 0.0]), e, np.eye(15))
+    slow = X_HAT.copy()
+    slow[3:6] = [0.01, -0.02, 0.0]
     head = np.array([np.cos(2.5), np.sin(2.5), 0.0])
-    assert slow[3] == pytest.approx((head @ e[3:6]) ** 2, rel=1e-6)
+    assert axis_errors(slow, e, np.eye(15))[3] == pytest.approx((head @ e[3:6]) ** 2, rel=1e-6)
 
 
 def test_axis_summary_splits_moving_and_rest_epochs():
