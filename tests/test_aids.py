@@ -632,6 +632,17 @@ def _corner_profile(t):
     return u, du, -kappa * u
 
 
+def _corner_drive():
+    """The corner-stop drive: samples n, stamps t, true interval means, truth, standstills."""
+    n = int(_corner_segments()[1] / DT)
+    t = np.arange(1, n + 1) * DT
+    gyro_true, accel_true = _true_samples(n, _corner_profile)
+    q0 = attitude.quat_from_euler(0.0, 0.0, YAW0)
+    truth = sd.integrate(t, gyro_true, accel_true, LAT, LON, ALT, [0, 0, 0], q0, t0=0.0,
+                         vertical="free")  # fmt: skip
+    return n, t, gyro_true, accel_true, truth, _corner_profile(t)[0] == 0
+
+
 def _corner_runs(
     body_aids=True, estimate=(), seeds=range(12), lever_rate="true", noisy=True, aid_truth=None,
     nhc=True, odo_scale=0.0, odo_sigma=None,
@@ -651,13 +662,7 @@ def _corner_runs(
     drawn per run into its truth and considered by the filter; ``odo_sigma`` its white
     noise (m/s; default SIG's).
     """
-    n = int(_corner_segments()[1] / DT)
-    t = np.arange(1, n + 1) * DT
-    gyro_true, accel_true = _true_samples(n, _corner_profile)
-    q0 = attitude.quat_from_euler(0.0, 0.0, YAW0)
-    truth = sd.integrate(t, gyro_true, accel_true, LAT, LON, ALT, [0, 0, 0], q0, t0=0.0,
-                         vertical="free")  # fmt: skip
-    still = _corner_profile(t)[0] == 0
+    n, t, gyro_true, accel_true, truth, still = _corner_drive()
     model = dataclasses.replace(MODEL, gyro_scale_factor_ppm=(CORNER_SF * 1e6,) * 3)
     noise = es.FilterNoise.from_error_model(model)
     sig = dict(SIG, nhc=0.003)  # a tight constraint: what exposes false heading information
@@ -953,13 +958,7 @@ def test_the_consider_covariance_carries_the_error_each_parameter_causes():
     the bench: with the half step, triangle-3-stops (seeds 1-30) ends at 1.203 m against
     1.222 m for zupt+nhc+odo, with every NEES and NIS within 0.01.
     """
-    n = int(_corner_segments()[1] / DT)
-    t = np.arange(1, n + 1) * DT
-    gyro_true, accel_true = _true_samples(n, _corner_profile)
-    q0 = attitude.quat_from_euler(0.0, 0.0, YAW0)
-    truth = sd.integrate(t, gyro_true, accel_true, LAT, LON, ALT, [0, 0, 0], q0, t0=0.0,
-                         vertical="free")  # fmt: skip
-    still = _corner_profile(t)[0] == 0
+    n, t, gyro_true, accel_true, truth, still = _corner_drive()
     model = dataclasses.replace(
         MODEL, gyro_scale_factor_ppm=(CORNER_SF * 1e6,) * 3, gyro_misalignment_rad=(5e-3,) * 3
     )
