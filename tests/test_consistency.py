@@ -30,7 +30,10 @@ sample, with the accelerometer noise at rest from the samples themselves and a s
 0.35 mm/s (``bench.trial.aiding_data``), its NIS is 2.85.
 What is left: the additive velocity error carries the second order v psi^2/2 of the
 heading error late in the run (velocity NEES 5-8 over the last lap), and the NHC's lateral
-sigma still exceeds its innovations.
+sigma still exceeds its innovations. These 30 seeds are also 30 draws of each run's
+constant sensor errors: their z gyro scale errors have an rms of 0.83 % against the
+model's 1 %, so the heading and the velocity across the track read low (per axis, e^2 /
+sigma^2 0.65 and 0.59; the report's per-axis table).
 
 Ranking: the observability-constrained ZUPT (``ins.measurements.zupt_model``) orders this
 module's 30 seeds (zupt 2.090 > zupt+nhc 1.545 > zupt+nhc+odo 1.137 m; before it, with
