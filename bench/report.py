@@ -52,8 +52,8 @@ def axis_table(ax: dict[str, Any]) -> list[str]:
     ep = ax["epochs"]
     lines = [
         "Per axis, `e^2 / sigma^2` (1 expected; above 1: the filter claims too much):",
-        "position and velocity along the track, across it and down, the attitude about",
-        f"the body axes. Moving: {ep['moving']} of the {ep['all']} epochs, true speed",
+        "position and velocity along the estimated track, across it and down, the attitude",
+        f"about the body axes. Moving: {ep['moving']} of the {ep['all']} epochs, true speed",
         f"from {MOVING_SPEED_M_S:g} m/s on every seed; at rest: {ep['rest']}, below",
         f"{REST_SPEED_M_S * 1e3:g} mm/s on every seed.",
         "",
