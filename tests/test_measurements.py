@@ -28,6 +28,17 @@ MEASUREMENTS = [
 ]
 
 
+def _five_point(residual, steps):
+    """Jacobian (m, 15) of ``residual(dx)`` by five-point central differences, step per state."""
+    cols = []
+    for j in range(15):
+        d = np.zeros(15)
+        d[j] = steps[j]
+        r = [residual(k * d) for k in (-2, -1, 1, 2)]
+        cols.append((r[0] - 8 * r[1] + 8 * r[2] - r[3]) / (12 * steps[j]))
+    return np.column_stack(cols)
+
+
 def _residual(meas, x, bias, w, dx, z):
     xt, bt = es.corrected(x, bias, dx)
     h_hat, h_true = meas.h(x, bias, w), meas.h(xt, bt, w)
@@ -55,12 +66,7 @@ def test_H_matches_finite_differences_of_the_nonlinear_model(meas, seed):
     steps = STEPS.copy()
     if isinstance(meas, ms.Position):
         steps[6:9] = 1e-3
-    Hfd = np.empty_like(H)
-    for j in range(15):
-        d = np.zeros(15)
-        d[j] = steps[j]
-        r = [_residual(meas, x, bias, w, k * d, z) for k in (-2, -1, 1, 2)]
-        Hfd[:, j] = (r[0] - 8 * r[1] + 8 * r[2] - r[3]) / (12 * steps[j])
+    Hfd = _five_point(lambda dx: _residual(meas, x, bias, w, dx, z), steps)
     for c in range(5):
         a, b = H[:, 3 * c : 3 * c + 3], Hfd[:, 3 * c : 3 * c + 3]
         scale = np.abs(b).max()
@@ -93,12 +99,7 @@ def test_zupt_H_is_the_jacobian_of_the_velocity_in_the_estimates_heading(seed):
         turn = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0, 0, 1]])
         return x[3:6] - turn @ xt[3:6]
 
-    Hfd = np.empty_like(H)
-    for j in range(15):
-        d = np.zeros(15)
-        d[j] = STEPS[j]
-        r = [residual(k * d) for k in (-2, -1, 1, 2)]
-        Hfd[:, j] = (r[0] - 8 * r[1] + 8 * r[2] - r[3]) / (12 * STEPS[j])
+    Hfd = _five_point(residual, STEPS)
     assert np.abs(H - Hfd).max() <= 1e-6 * np.abs(Hfd).max()
     e_d = np.array([0.0, 0.0, 1.0])
     N = np.r_[np.cross(e_d, [1.0, 2.0, 0.0]), np.cross(e_d, x[3:6]), -e_d, np.zeros(6)]
