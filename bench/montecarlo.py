@@ -33,8 +33,8 @@ BLOCKS = {"position": slice(0, 3), "velocity": slice(3, 6), "attitude": slice(6,
 #: (:func:`rotation_consistent_velocity`)
 VELOCITY_RC = "velocity_rotation_consistent"
 #: diagnostics per axis, ``e_i^2 / P_ii`` (1 dof; :func:`axis_errors`): position and
-#: velocity along the track, across it (to the right) and down; attitude about the
-#: estimate's body axes
+#: velocity along the estimated track, across it (to the right) and down; attitude about
+#: the estimate's body axes
 AXES = {
     "position": ("along", "across", "down"),
     "velocity": ("along", "across", "down"),
@@ -43,8 +43,8 @@ AXES = {
 AXIS_SERIES = tuple(f"{b}_{a}" for b, names in AXES.items() for a in names)
 #: true horizontal speed below which an epoch counts as at rest (per-axis split), m/s
 REST_SPEED_M_S = 0.005
-#: true horizontal speed from which the track frame follows the velocity (slower: the
-#: body's heading), and from which an epoch counts as moving, m/s
+#: horizontal speed from which the track frame follows the estimated velocity (slower:
+#: the estimated heading), and the true one from which an epoch counts as moving, m/s
 MOVING_SPEED_M_S = 0.3
 
 
@@ -110,8 +110,8 @@ def axis_errors(x_hat: np.ndarray, e: np.ndarray, P: np.ndarray) -> np.ndarray:
     C = dcm_from_quat(x_hat[6:10])
     vh = np.array([x_hat[3], x_hat[4], 0.0])
     speed = float(np.hypot(vh[0], vh[1]))
-    a = vh / speed if speed >= MOVING_SPEED_M_S else np.array([C[0, 0], C[1, 0], 0.0])
-    a /= np.linalg.norm(a)
+    a = vh if speed >= MOVING_SPEED_M_S else np.array([C[0, 0], C[1, 0], 0.0])
+    a = a / np.linalg.norm(a)
     T = np.array([a, [-a[1], a[0], 0.0], [0.0, 0.0, 1.0]])
     out = np.empty(9)
     for j, (sl, R) in enumerate(((slice(0, 3), T), (slice(3, 6), T), (slice(6, 9), C.T))):
