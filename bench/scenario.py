@@ -181,6 +181,14 @@ class NavConfig:
         "or a '+'-list of nhc_x, nhc_slip, odo_y, odo_turn",
     )
 
+    second_order: str = param(
+        "mean",
+        "the NHC's and the odometer's second-order terms in the heading error: off (linear), "
+        "mean (their expected value) or full (also their variance, Gelb's truncated "
+        "second-order filter)",
+        choices=("off", "mean", "full"),
+    )
+
     def validate(self) -> None:
         """Check the aid set, the estimated scale factors and aid-model parameters."""
         from ins.aids import (

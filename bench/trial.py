@@ -338,6 +338,7 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
             odo_slip_s=0.0029,
             estimate_scale_factors=scenario.nav.estimate_scale_factors,
             estimate_aid_params=scenario.nav.estimate_aid_params,
+            second_order=scenario.nav.second_order,
         )
     }
     from bench import gnss
@@ -388,7 +389,7 @@ VEHICLE_KEYS = (
     "zupt_sigma_m_s", "zupt_interval_s", "rest_noise_window_s", "nhc_sigma_m_s",
     "nhc_sigma_per_speed", "nhc_interval_s", "nhc_slip_s",
     "odo_slip_s", "estimate_scale_factors", "estimate_aid_params", "nhc_param_sigma",
-    "odo_param_sigma",
+    "odo_param_sigma", "second_order",
 )  # fmt: skip
 
 

@@ -73,6 +73,22 @@ SCALE_FACTORS = {"gx": 1, "gy": 2, "gz": 3, "ax": 10, "ay": 11, "az": 12}
 AID_PARAMS = {"nhc_x": 19, "nhc_slip": 20, "odo_y": 21, "odo_turn": 22}
 
 
+#: :attr:`AidConfig.second_order` choices and their weights of the second-order mean and
+#: variance: ``off`` the linear model; ``mean`` takes the expected value out of the
+#: innovation (on triangle-3-stops, paper, zupt+nhc+odo, 30 seeds: velocity NEES in the
+#: 95 % band on 0.62 of the epochs against 0.55, odometer NIS unchanged); ``full`` also
+#: adds its variance to R as Gelb's truncated second-order filter does (0.66, but the
+#: odometer NIS falls to 0.68 of 1: the term is a slowly varying error, not white).
+SECOND_ORDER = {"off": (0.0, 0.0), "mean": (1.0, 0.0), "full": (1.0, 1.0)}
+
+
+def second_order_weights(text: str) -> Array:
+    """Weights (2,) of the second-order mean and variance for a :data:`SECOND_ORDER` name."""
+    if text not in SECOND_ORDER:
+        raise ValueError(f"second_order = {text!r}: expected one of {', '.join(SECOND_ORDER)}")
+    return np.array(SECOND_ORDER[text], float)
+
+
 def _parse_names(text: str, key: str, table: dict[str, int]) -> list[int]:
     names = [p.strip().lower() for p in str(text).split("+")]
     if names == ["none"]:
@@ -164,6 +180,10 @@ class AidConfig:
     #: turn coefficient (s: it reads ``v_x + c omega_z v_x``).
     estimate_aid_params: str = "none"
     nhc_param_sigma: tuple[float, float] = (0.03, 0.005)
+    #: the NHC's and the odometer's second-order terms in the velocity and attitude errors
+    #: (ins.measurements.body_velocity_second_order; SECOND_ORDER): a heading error psi
+    #: shortens the forward speed along the estimated track by v (1 - cos psi).
+    second_order: str = "mean"
     odo_param_sigma: tuple[float, float] = (0.003, 0.01)
 
 
@@ -325,6 +345,7 @@ def build_schedule(
             )
         s.nhc_lever = np.asarray(config.nhc_lever_b, float)
         s.nhc_slip = np.array([float(config.nhc_slip_s)])
+    s.second_order = second_order_weights(config.second_order)
     tol = 0.5 * dt
     for name, data in (("odo", odometer), ("gnss", gnss), ("mark", mark)):
         if name in names and data is None:

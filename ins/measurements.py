@@ -22,6 +22,8 @@ NHC         h = rows (y, z) of C^T v_n + (omega_m - b_g) x l (2); z = 0: no late
             vertical velocity at the contact point. The Earth and transport rates in the
             lever-arm term (< 1e-4 m/s) are left out of the model.
 odometer    h = row x of the same body velocity (1); z = forward speed from the wheels.
+            Both can take their second-order terms in the heading error into the update
+            (:func:`body_velocity_second_order`; ``ins.aids.SECOND_ORDER``).
 position    h = lla of the point at l (3), z = a GNSS fix or the surveyed start mark;
             residual mapped to NED metres with the radii at the estimate.
 
@@ -167,6 +169,51 @@ def body_velocity_model(x, C, bias, omega_m, lever, rows, z, sigma, y, H, R):
             H[r, BG + 0] = l1
             H[r, BG + 1] = -l0
         R[r, r] = sigma[r] * sigma[r]
+
+
+@numba.njit(cache=True)
+def body_velocity_second_order(x, C, P, rows, y, R, mean_w, var_w):
+    """Take the second-order terms of body-velocity ``rows`` (k,) into ``y`` (k,) and ``R``.
+
+    In the error state (``C_true = exp([psi x]) C``, ``v_true = v_n - dv``) the row ``c``
+    (column i of C) of :func:`body_velocity_model` is ``y = H dx + dx6^T M dx6 / 2 +
+    O(3)``, ``dx6 = [dv, psi]``: the second-order part is ``-c^T [psi x] dv - c^T [psi
+    x]^2 v_n / 2``, so ``M = [[0, [c x]^T], [[c x], (c.v) I - (c v^T + v c^T) / 2]]``.
+    Forward, with the lateral error ``dv = -v psi_z`` that the NHC makes, it is ``-v
+    psi_z^2 / 2``: a heading error shortens the speed along the estimated track by ``v (1 -
+    cos psi)``, which the linear H misses. Gelb's truncated second-order filter (Applied
+    Optimal Estimation, 1974, 6.1) for the prior covariance ``P`` (15, 15): ``mean_w``
+    times the expected value ``tr(M P) / 2`` is taken out of the innovation, ``var_w``
+    times its covariance ``tr(M_r P M_s P) / 2`` (Gaussian ``dx``) is added to ``R``.
+    """
+    k = rows.shape[0]
+    M = np.zeros((k, 6, 6))
+    for r in range(k):
+        i = rows[r]
+        c0, c1, c2 = C[0, i], C[1, i], C[2, i]
+        cv = c0 * x[3] + c1 * x[4] + c2 * x[5]
+        # psi rows, dv columns: [c x]; dv rows, psi columns: its transpose
+        M[r, 3, 1], M[r, 3, 2] = -c2, c1
+        M[r, 4, 0], M[r, 4, 2] = c2, -c0
+        M[r, 5, 0], M[r, 5, 1] = -c1, c0
+        c = (c0, c1, c2)
+        for a in range(3):
+            for b in range(3):
+                M[r, b, 3 + a] = M[r, 3 + a, b]
+                M[r, 3 + a, 3 + b] = -0.5 * (c[a] * x[3 + b] + x[3 + a] * c[b])
+            M[r, 3 + a, 3 + a] += cv
+    P6 = np.ascontiguousarray(P[DV : PSI + 3, DV : PSI + 3])
+    MP = np.empty((k, 6, 6))
+    for r in range(k):
+        MP[r] = M[r] @ P6
+        y[r] -= mean_w * 0.5 * np.trace(MP[r])
+    if var_w > 0.0:
+        for r in range(k):
+            for s in range(r + 1):
+                v = var_w * 0.5 * np.trace(MP[r] @ MP[s])
+                R[r, s] += v
+                if s != r:
+                    R[s, r] += v
 
 
 @numba.njit(cache=True)
@@ -332,6 +379,19 @@ class BodyVelocity:
         )
         return y, H, R
 
+    def second_order(self, x: Array, P: ArrayLike, mean_w: float = 1.0, var_w: float = 1.0):
+        """Return ``(dy (k,), dR (k, k))``: the second-order change to y and R for prior ``P``.
+
+        ``P`` (15, 15); :func:`body_velocity_second_order` with the weights given.
+        """
+        k = len(self.rows)
+        y, R = np.zeros(k), np.zeros((k, k))
+        x = np.asarray(x, float)
+        P = np.ascontiguousarray(P, dtype=float)
+        rows = np.asarray(self.rows, dtype=np.int64)
+        body_velocity_second_order(x, _dcm(x), P, rows, y, R, float(mean_w), float(var_w))
+        return y, R
+
 
 def Nhc(sigma: ArrayLike = 0.05, lever_b: ArrayLike = (0.0, 0.0, 0.0)) -> BodyVelocity:  # noqa: N802
     """Non-holonomic constraint: zero lateral and vertical velocity at ``lever_b``."""
@@ -419,7 +479,9 @@ class Schedule:
     gyro sample (it reaches NHC and odometer through their lever arms), ``odo_scale`` (1,)
     the 1-sigma relative scale error of the odometer (consider noise on the position),
     ``odo_slip`` (1,) s the driven wheels' longitudinal slip per forward acceleration (the
-    odometer reads ``v_x + slip * a_x``), ``mark_lla``
+    odometer reads ``v_x + slip * a_x``), ``second_order`` (2,) the weights of the NHC's
+    and the odometer's second-order mean and variance (:func:`body_velocity_second_order`;
+    zeros: the linear model), ``mark_lla``
     (3,), ``mark_sigma`` (3,) m. ``gate`` (4,) rejects an update whose NIS exceeds
     ``gate[dim]`` (inf: never).
     """
@@ -450,6 +512,7 @@ class Schedule:
     odo_mean: Array = _FILLED
     odo_scale: Array = _FILLED
     odo_slip: Array = _FILLED
+    second_order: Array = _FILLED
     gnss_flag: Array = _FILLED
     gnss_lla: Array = _FILLED
     gnss_sigma: Array = _FILLED
@@ -474,7 +537,7 @@ class Schedule:
         "nhc_slip": (1, 0.0), "nhc_param_sigma": (2, 0.0), "odo_param_sigma": (2, 0.0),
         "gyro_sigma": (3, 0.0),
         "odo_lever": (3, 0.0), "odo_mean": (1, 0.0), "odo_scale": (1, 0.0),
-        "odo_slip": (1, 0.0),
+        "odo_slip": (1, 0.0), "second_order": (2, 0.0),
         "gnss_lever": (3, 0.0), "mark_lla": (3, 0.0),
         "mark_sigma": (3, 0.05), "mark_lever": (3, 0.0), "gate": (4, np.inf),
     }  # fmt: skip
@@ -525,7 +588,7 @@ class Schedule:
             self.nhc_slip,
             self.gyro_sigma, self.odo_flag, self.odo_z,
             self.odo_sigma, self.odo_lever, self.odo_mean, self.odo_scale, self.odo_slip,
-            self.gnss_flag,
+            self.second_order, self.gnss_flag,
             self.gnss_lla, self.gnss_sigma, self.gnss_lever, self.mark_flag, self.mark_lla,
             self.mark_sigma,
             self.mark_lever, self.gate,

@@ -330,6 +330,21 @@ def test_a_scenario_names_a_bad_estimated_scale_factor():
     assert s.nav.estimate_aid_params == "nhc_x+nhc_slip"
     with pytest.raises(ConfigError, match="nav.estimate_aid_params = 'nhc_y': expected none"):
         load_scenario("triangle-3-stops", ["nav.estimate_aid_params=nhc_y"])
+    assert load_scenario("triangle-3-stops", ["nav.second_order=full"]).nav.second_order == "full"
+    with pytest.raises(ConfigError, match="nav.second_order = 'some'"):
+        load_scenario("triangle-3-stops", ["nav.second_order=some"])
+
+
+def test_second_order_names_set_the_schedules_weights():
+    t = np.arange(40) * 0.05
+    gyro, accel = np.zeros((40, 3)), np.tile([0.0, 0.0, -9.81], (40, 1))
+    for name, weights in (("off", [0, 0]), ("mean", [1, 0]), ("full", [1, 1])):
+        cfg = aids.AidConfig(second_order=name)
+        s, _ = aids.build_schedule("nhc", t, gyro, accel, MODEL, config=cfg)
+        assert s.second_order.tolist() == weights
+    assert aids.AidConfig().second_order == "mean"
+    with pytest.raises(ValueError, match="second_order = 'yes': expected one of off, mean, full"):
+        aids.build_schedule("nhc", t, gyro, accel, MODEL, config=aids.AidConfig(second_order="yes"))
 
 
 def test_zupts_are_spaced_within_each_standstill(drive):

@@ -131,3 +131,73 @@ def test_lever_arm_gyro_noise_is_the_covariance_of_omega_cross_l():
         assert np.allclose(R, S @ np.diag(sg**2) @ S.T, rtol=1e-12)
         emp = np.cov(v[:, rows].T).reshape(R.shape)
         assert np.allclose(R, emp, rtol=0.02, atol=0.02 * R.max())
+
+
+def _hessian_from_kernel(meas, x, row):
+    """The kernel's M (15, 15) of one row, read back through ``tr(M P) / 2`` with
+    ``P = (e_a e_b^T + e_b e_a^T) / 2`` for every pair of states."""
+    M = np.zeros((15, 15))
+    for a in range(15):
+        for b in range(a + 1):
+            P = np.zeros((15, 15))
+            P[a, b] += 0.5
+            P[b, a] += 0.5
+            dy, _ = meas.second_order(x, P, var_w=0.0)
+            M[a, b] = M[b, a] = -2.0 * dy[row]
+    return M
+
+
+@pytest.mark.parametrize("meas", MEASUREMENTS[2:4], ids=("Nhc", "Odometer"))
+@pytest.mark.parametrize("seed", range(2))
+def test_body_velocity_second_order_is_the_hessian_of_the_nonlinear_model(meas, seed):
+    # y = H dx + dx^T M dx / 2 + O(3) for the exact model (es.corrected: C_true =
+    # exp([psi x]) C, v_true = v - dv): the kernel's M against second central differences
+    # of it over all 15 states (only the dv, psi block is nonzero).
+    x, bias, w = _nominal(seed)
+    z = meas.h(x, bias, w)
+    steps = np.r_[[1.0] * 3, [1e-3] * 3, [1e-3] * 3, [1e-4] * 3, [1e-4] * 3]
+    for r in range(len(meas.rows)):
+        M = _hessian_from_kernel(meas, x, r)
+        Mfd = np.zeros((15, 15))
+        for a in range(15):
+            for b in range(15):
+                ea, eb = np.eye(15)[a] * steps[a], np.eye(15)[b] * steps[b]
+                f = [_residual(meas, x, bias, w, sa * ea + sb * eb, z)[r]
+                     for sa, sb in ((1, 1), (1, -1), (-1, 1), (-1, -1))]  # fmt: skip
+                Mfd[a, b] = (f[0] - f[1] - f[2] + f[3]) / (4 * steps[a] * steps[b])
+        scale = np.abs(Mfd).max()
+        assert scale > 1.0  # a speed of metres per second: the heading's curvature
+        assert np.abs(M - Mfd).max() <= 1e-5 * scale, (r, np.abs(M - Mfd).max())
+        outside = np.ones((15, 15), bool)
+        outside[3:9, 3:9] = False
+        assert not M[outside].any()
+
+
+def test_second_order_mean_and_variance_are_those_of_the_exact_model():
+    # Independent oracle: draw dx ~ N(0, P) for a car at 3 m/s with a 30 mrad heading sigma
+    # and the lateral velocity error the NHC ties to it, and evaluate the exact model
+    # batchwise with scipy's Rotation. The kernel's mean tr(M P) / 2 and covariance
+    # tr(M_r P M_s P) / 2 are those of y - H dx (to the third order, a few per cent).
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(7)
+    q = attitude.quat_from_euler(0.02, -0.03, 1.1)
+    C = attitude.dcm_from_quat(q)
+    v_n = C @ np.array([3.0, 0.05, 0.01])
+    x = sd.initial_state(0.6, 0.2, 50.0, v_n, q)
+    P = np.diag(np.r_[[1.0] * 3, [0.02**2] * 3, 0.002**2, 0.002**2, 0.03**2, [1e-4] * 6])
+    lat = C @ np.array([0.0, 1.0, 0.0])  # dv = -v psi_z along the body's right (+ noise)
+    P[3:6, 3:6] += 9.0 * 0.03**2 * np.outer(lat, lat)
+    P[3:6, 8] = P[8, 3:6] = -3.0 * 0.03**2 * lat
+    meas = ms.BodyVelocity((0, 1, 2), 0.05, (0.0, 0.0, 0.0))
+    dy, dR = meas.second_order(x, P)
+    _, H, _ = meas.evaluate(x, np.zeros(6), np.zeros(3))
+    dx = rng.multivariate_normal(np.zeros(15), P, size=200_000)
+    C_true = Rotation.from_rotvec(dx[:, 6:9]).as_matrix() @ C
+    v_true = v_n - dx[:, 3:6]
+    y = (C.T @ v_n)[None, :] - np.einsum("nji,nj->ni", C_true, v_true)
+    rest = y - dx @ H.T
+    assert np.abs(rest.mean(0) + dy).max() <= 0.03 * np.abs(dy).max()
+    assert abs(rest[:, 0].mean() + dy[0]) <= 0.03 * abs(dy[0])  # forward: -v sigma^2 / 2
+    assert dy[0] == pytest.approx(0.5 * 3.0 * 0.03**2, rel=0.05)
+    assert np.allclose(np.cov(rest.T), dR, rtol=0.08, atol=0.03 * dR[0, 0])
