@@ -297,12 +297,16 @@ def _cmd_mc(args: argparse.Namespace) -> int:
     summary = montecarlo.summarise(results)
     summary["scenario"] = scenario.name
     write_json(out / "summary.json", summary)
-    from bench.report import aid_table, updates_table
+    from bench.report import aid_table, consistency_table, updates_table
 
     lines = aid_table(summary, ("twodrms", "final", "drift"))
     lines += ["", "(last column, seed by seed: mean +- standard error (seeds smaller/seeds))"]
     if any("updates" in v for v in summary["aids"].values()):
         lines += ["", "What each aid's updates did:", "", *updates_table(summary["aids"])]
+    for a, summ in summary["aids"].items():
+        table = consistency_table(summ)
+        if table:
+            lines += ["", f"Consistency of `{a}`:", "", *table]
     title = f"{scenario.name}, {scenario.sensor.profile} profile: medians over {len(seeds)} seeds"
     write_text(out / "summary.md", title + "\n\n" + "\n".join(lines) + "\n")
     if args.nees:

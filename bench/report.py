@@ -45,6 +45,30 @@ def _fmt(v: Any, digits: int = 3) -> str:
     return "-" if v is None else f"{v:.{digits}f}"
 
 
+def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
+    """Markdown lines of one aid set's NEES/NIS summary (``summarise()["aids"][a]``).
+
+    The blocks' and measurement types' means and band fractions, then the per-axis table
+    where the runs recorded it; empty when the runs recorded no NEES.
+    """
+    c = summ.get("consistency")
+    if not c:
+        return []
+    lines = [
+        f"The share of epochs whose seed-averaged NEES/NIS lies in the two-sided "
+        f"{100 * p:g} % chi-square band.",
+        "",
+        "| quantity | mean (expected: dof) | epochs inside the band |",
+        "|---|---|---|",
+    ]
+    for k, v in c.items():
+        lines.append(f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['band_fraction'], 3)} |")
+    ax = summ.get("consistency_axes")
+    if ax:
+        lines += ["", *axis_table(ax)]
+    return lines
+
+
 def axis_table(ax: dict[str, Any]) -> list[str]:
     """Markdown lines of a per-axis consistency summary (``bench.montecarlo.axis_summary``)."""
     from bench.montecarlo import AXIS_SERIES, MOVING_SPEED_M_S, REST_SPEED_M_S
@@ -223,24 +247,16 @@ def make_report(
             nees=True,
         )
         data["consistency"] = cons
-        c = cons["aids"]["zupt+nhc+odo"]["consistency"]
         lines += [
             "",
             f"## Consistency of `zupt+nhc+odo` over {consistency_seeds} seeds",
             "",
-            "`paper` profile on `triangle-3-stops`: the share of epochs whose seed-averaged",
-            "NEES/NIS lies in the two-sided 95 % chi-square band.",
+            "`paper` profile on `triangle-3-stops`.",
             "",
-            "| quantity | mean (expected: dof) | epochs inside the band |",
-            "|---|---|---|",
+            *consistency_table(cons["aids"]["zupt+nhc+odo"]),
+            "",
+            "![NEES and NIS against their bands](consistency_zupt+nhc+odo.png)",
         ]
-        figure_note = "![NEES and NIS against their bands](consistency_zupt+nhc+odo.png)"
-        for k, v in c.items():
-            lines.append(f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['band_fraction'], 3)} |")
-        lines += ["", figure_note]
-        ax = cons["aids"]["zupt+nhc+odo"].get("consistency_axes")
-        if ax:
-            lines += ["", *axis_table(ax)]
     if ordering_seeds:
         ordr = _mc("triangle-3-stops", ordering_seeds, ORDERING_AIDS, [], work / "ordering")
         data["ordering"] = ordr

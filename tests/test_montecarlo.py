@@ -154,3 +154,18 @@ def test_the_report_tabulates_the_axes():
     assert [r.split(" | ")[0][2:] for r in rows] == list(AXIS_SERIES)
     assert rows[8] == "| attitude_yaw | 9.00 | - | 0.50 | 0.250 |"  # no moving epoch: "-"
     assert "0 of the 10 epochs" in " ".join(lines)
+
+
+def test_the_consistency_table_lists_every_block_and_type_then_the_axes():
+    from bench.montecarlo import AXIS_SERIES
+    from bench.report import consistency_table
+
+    cons = {"position": {"mean": 3.1, "band_fraction": 0.9321},
+            "nis_nhc": {"mean": 1.2, "dim": 2, "band_fraction": 0.365}}  # fmt: skip
+    ax = {k: {"mean": 1.0, "moving": 1.0, "rest": 1.0, "band_fraction": 1.0} for k in AXIS_SERIES}
+    ax["epochs"] = {"all": 3, "moving": 2, "rest": 1}
+    lines = consistency_table({"consistency": cons, "consistency_axes": ax}, p=0.99)
+    assert "two-sided 99 % chi-square band" in lines[0]
+    assert "| position | 3.10 | 0.932 |" in lines and "| nis_nhc | 1.20 | 0.365 |" in lines
+    assert sum(ln.startswith("| attitude_yaw |") for ln in lines) == 1
+    assert consistency_table({"median_final_error_m": 1.0}) == []  # a run without --nees
