@@ -13,10 +13,10 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 3.12 / 3.08 / 2.88 (position, velocity, attitude; 3 expected), 93 / 55 / 100 % of
-the epochs in band; NIS means ZUPT 2.85 (3), ZARU 2.86 (3), NHC 1.21 (2), odometer 1.00 (1),
-87 / 95 / 37 / 87 % in band (this module's 99 % band: velocity NEES 65 %, NIS ZUPT 96, NHC
-53, odometer 92 %). On the ``paper-matched`` profile (the paper's error model exactly as
+NEES means 3.12 / 2.71 / 2.85 (position, velocity, attitude; 3 expected), 92 / 62 / 100 % of
+the epochs in band; NIS means ZUPT 2.85 (3), ZARU 2.86 (3), NHC 1.22 (2), odometer 1.01 (1),
+87 / 95 / 38 / 87 % in band (this module's 99 % band: velocity NEES 73 %, NIS ZUPT 96, NHC
+52, odometer 92 %). On the ``paper-matched`` profile (the paper's error model exactly as
 the filter assumes it, no sensor chain) the same lines failed before the ZUPT below
 (velocity 53 %; NIS ZUPT 0, NHC 76, odometer 88 % in band): what fails them is the aids'
 models, not the chain.
@@ -29,8 +29,11 @@ no noise there at all (the paper's x accelerometer on seeds 1, 6, 8). Applied ev
 sample, with the accelerometer noise at rest from the samples themselves and a sigma of
 0.35 mm/s (``bench.trial.aiding_data``), its NIS is 2.85.
 What is left: the additive velocity error carries the second order v psi^2/2 of the
-heading error late in the run (velocity NEES 5-8 over the last lap), and the NHC's lateral
-sigma still exceeds its innovations. These 30 seeds are also 30 draws of each run's
+heading error late in the run (velocity NEES 5-8 over the last lap; 3-4 since the NHC and
+the odometer take its mean out, ``ins.measurements.body_velocity_second_order``, while its
+variance stays out of the covariance), at rest the velocity claims too little (the ZUPT's
+sigma is above what the car does), and the NHC's lateral sigma still exceeds its
+innovations. These 30 seeds are also 30 draws of each run's
 constant sensor errors: their z gyro scale errors have an rms of 0.83 % against the
 model's 1 %, so the heading and the velocity across the track read low (per axis, e^2 /
 sigma^2 0.65 and 0.59; the report's per-axis table).
@@ -40,7 +43,8 @@ module's 30 seeds (zupt 2.090 > zupt+nhc 1.545 > zupt+nhc+odo 1.137 m; before it
 the paper's ``H = [0 I 0]``, 1.831, 1.917 and 1.499 m: zupt and zupt+nhc did not order),
 seeds 31-60 as well (2.270 > 1.915 > 1.139 m) and seeds 1-10 (2.745 > 1.405 > 0.772 m).
 With the spaced, truthful ZUPT above: 2.193 > 1.284 > 1.222 m (seeds 1-30), 2.314 > 1.843 >
-1.115 m (31-60), 2.778 > 1.186 > 0.815 m (1-10).
+1.115 m (31-60), 2.778 > 1.186 > 0.815 m (1-10); with the second order's mean, 2.193 > 1.283
+> 1.220 m (1-30) and 2.778 > 1.198 > 0.854 m (1-10).
 The seeds' final errors spread far more than the steps between the medians (before it, the
 zupt+nhc less zupt difference had sd 1.6 m over 200 seeds), so the medians of 10 or 30
 seeds are a weak ranking: the report's 200 seeds and paired differences are the stronger
