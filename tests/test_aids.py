@@ -1011,3 +1011,43 @@ def test_the_consider_covariance_carries_the_error_each_parameter_causes():
         slope = (p @ a) / (p @ p)
         resid = np.sqrt(np.mean((a - p) ** 2) / np.mean(a**2))
         assert abs(slope - 1.0) < 0.03 and resid < 0.03, (name, slope, resid)
+
+
+def test_the_second_order_mean_centres_the_speed_along_a_misheaded_track(drive):
+    # A heading error psi that nothing observes (perfect IMU, NHC and odometer, no GNSS):
+    # the linear filter holds the odometer's speed along its own track, so its additive
+    # velocity error there is v (1 - cos psi) > 0 on every seed, v sigma^2 / 2 on average.
+    # With the second-order mean (ins.measurements.body_velocity_second_order) the estimate
+    # is the mean of the true velocity, v (1 - sigma^2 / 2): centred over the seeds.
+    t, gyro, accel, truth, still = drive
+    n = t.size
+    noise = es.FilterNoise.from_error_model(MODEL)
+    sig = dict(SIG, nhc=0.003, odo=0.003)
+    yaw_sigma = 0.2
+    moving = (t > 30.0) & (t < 58.0)  # 4 m/s, after the first corner
+    along = {}
+    for name in ("off", "mean"):
+        errs = []
+        for seed in range(24):
+            rng = np.random.default_rng(300 + seed)
+            meas = _measurements(truth, gyro, still, rng, sig)
+            sch = _schedule(still, meas, n, sig)
+            sch.gnss_flag[:] = False
+            sch.second_order = aids.second_order_weights(name)
+            P0 = SIG0.covariance(YAW0)
+            P0[8, 8] = yaw_sigma**2
+            dx0 = np.zeros(15)
+            dx0[8] = rng.normal(0.0, yaw_sigma)
+            x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
+            out = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free").run(
+                t, gyro, accel, sch
+            )
+            v_hat = out.x[moving, 3:5]
+            track = v_hat / np.linalg.norm(v_hat, axis=1, keepdims=True)
+            e = v_hat - truth.states[1:][moving, 3:5]
+            errs.append(np.mean(np.sum(e * track, axis=1)))
+        along[name] = np.array(errs)
+    expected = 0.5 * 4.0 * yaw_sigma**2  # 0.08 m/s
+    assert np.all(along["off"] > 0.0)
+    assert along["off"].mean() == pytest.approx(expected, rel=0.2)  # measured: 0.079
+    assert abs(along["mean"].mean()) < 0.15 * expected, along["mean"].mean()  # 0.006
