@@ -180,11 +180,11 @@ class AidConfig:
     #: turn coefficient (s: it reads ``v_x + c omega_z v_x``).
     estimate_aid_params: str = "none"
     nhc_param_sigma: tuple[float, float] = (0.03, 0.005)
+    odo_param_sigma: tuple[float, float] = (0.003, 0.01)
     #: the NHC's and the odometer's second-order terms in the velocity and attitude errors
     #: (ins.measurements.body_velocity_second_order; SECOND_ORDER): a heading error psi
     #: shortens the forward speed along the estimated track by v (1 - cos psi).
     second_order: str = "mean"
-    odo_param_sigma: tuple[float, float] = (0.003, 0.01)
 
 
 @dataclass(frozen=True)
