@@ -115,6 +115,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="group delay of the samples, s: one number, or six for gyro x,y,z and accel x,y,z "
         "(default: imu.json's group_delay_s, else 0)",
     )
+    p.add_argument(
+        "--second-order",
+        default=None,
+        choices=("off", "mean", "full"),
+        help="the NHC's and the odometer's second-order terms in the heading error (default: "
+        "imu.json's vehicle block, else mean)",
+    )
     _add_nav_args(p, defaults=True)
     p.set_defaults(func=_cmd_nav)
 

@@ -480,6 +480,14 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
             nhc_lever_b=tuple(float(v) for v in vehicle.get("nhc_lever_b_m", (0.0, 0.0, 0.0))),
             **{k: _vehicle_value(v) for k, v in vehicle.items() if k in VEHICLE_KEYS},
         )
+    if getattr(args, "second_order", None) is not None:
+        import dataclasses
+
+        from ins.aids import AidConfig
+
+        aux["aid_config"] = dataclasses.replace(
+            aux.get("aid_config", AidConfig()), second_order=args.second_order
+        )
     run = pipeline.navigate(
         log.t,
         log.gyro,

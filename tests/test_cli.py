@@ -436,3 +436,30 @@ def test_a_failed_drive_is_one_line_and_exit_1(tmp_path, monkeypatch, capsys):
     assert "the car drove" in err and "planned" in err
     assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "truth.csv").exists()
+
+
+def test_nav_takes_the_second_order_from_imu_json_or_the_flag(
+    static_trial, tmp_path, monkeypatch, capsys
+):
+    """imu.json's vehicle block carries nav.second_order; --second-order overrides it."""
+    from ins import pipeline
+
+    meta = json.loads((static_trial / "imu.json").read_text())
+    assert meta["vehicle"]["second_order"] == "mean"
+    seen = []
+    navigate = pipeline.navigate
+
+    def spy(*a, **kw):
+        seen.append(kw["aux"]["aid_config"].second_order)
+        return navigate(*a, **kw)
+
+    monkeypatch.setattr(pipeline, "navigate", spy)
+    base = ["nav", str(static_trial / "imu.csv"), *_trial_init(static_trial)]
+    assert main([*base, "--out", str(tmp_path / "a")]) == 0
+    assert main([*base, "--out", str(tmp_path / "b"), "--second-order", "full"]) == 0
+    assert seen == ["mean", "full"]
+    with pytest.raises(SystemExit) as e:
+        main([*base, "--out", str(tmp_path / "c"), "--second-order", "maybe"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "--second-order" in err and "maybe" in err and len(err.strip().splitlines()) <= 2
