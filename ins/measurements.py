@@ -185,7 +185,10 @@ def body_velocity_second_order(x, C, P, rows, y, R, mean_w, var_w):
     Optimal Estimation, 1974, 6.1) for the prior covariance ``P`` (15, 15): ``mean_w``
     times the expected value ``tr(M P) / 2`` is taken out of the innovation, ``var_w``
     times its covariance ``tr(M_r P M_s P) / 2`` (Gaussian ``dx``) is added to ``R``.
+    Both weights zero (``off``): nothing is done.
     """
+    if mean_w == 0.0 and var_w == 0.0:
+        return
     k = rows.shape[0]
     M = np.zeros((k, 6, 6))
     for r in range(k):
