@@ -118,9 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--second-order",
         default=None,
-        choices=("off", "mean", "full"),
-        help="the NHC's and the odometer's second-order terms in the heading error (default: "
-        "imu.json's vehicle block, else mean)",
+        help="the NHC's and the odometer's second-order terms in the heading error: off, mean "
+        "or full (default: imu.json's vehicle block, else mean)",
     )
     _add_nav_args(p, defaults=True)
     p.set_defaults(func=_cmd_nav)

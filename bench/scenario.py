@@ -186,18 +186,19 @@ class NavConfig:
         "the NHC's and the odometer's second-order terms in the heading error: off (linear), "
         "mean (their expected value) or full (also their variance, Gelb's truncated "
         "second-order filter)",
-        choices=("off", "mean", "full"),
     )
 
     def validate(self) -> None:
-        """Check the aid set, the estimated scale factors and aid-model parameters."""
+        """Check the aid set, the estimated parameters and the second order."""
         from ins.aids import (
             AID_PARAMS,
             AIDS,
             SCALE_FACTORS,
+            SECOND_ORDER,
             parse_aid_params,
             parse_aids,
             parse_scale_factors,
+            second_order_weights,
         )
 
         for key, parse, expected in (
@@ -206,6 +207,7 @@ class NavConfig:
              f"none or a '+'-list of distinct {', '.join(SCALE_FACTORS)}"),
             ("estimate_aid_params", parse_aid_params,
              f"none or a '+'-list of distinct {', '.join(AID_PARAMS)}"),
+            ("second_order", second_order_weights, f"one of {', '.join(SECOND_ORDER)}"),
         ):  # fmt: skip
             try:
                 parse(getattr(self, key))

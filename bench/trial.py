@@ -472,19 +472,16 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     if opts.align_given:
         raise ValueError("--align truth: not available for a log; use static:SECONDS")
     aux = _aux_from_files(Path(args.imu).parent, opts.aids)
+    from ins.aids import AidConfig, second_order_weights
+
     vehicle = log.meta.get("vehicle", {})
     if vehicle:
-        from ins.aids import AidConfig
-
         aux["aid_config"] = AidConfig(
             nhc_lever_b=tuple(float(v) for v in vehicle.get("nhc_lever_b_m", (0.0, 0.0, 0.0))),
             **{k: _vehicle_value(v) for k, v in vehicle.items() if k in VEHICLE_KEYS},
         )
     if getattr(args, "second_order", None) is not None:
-        import dataclasses
-
-        from ins.aids import AidConfig
-
+        second_order_weights(args.second_order, "--second-order")
         aux["aid_config"] = dataclasses.replace(
             aux.get("aid_config", AidConfig()), second_order=args.second_order
         )

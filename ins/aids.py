@@ -82,10 +82,10 @@ AID_PARAMS = {"nhc_x": 19, "nhc_slip": 20, "odo_y": 21, "odo_turn": 22}
 SECOND_ORDER = {"off": (0.0, 0.0), "mean": (1.0, 0.0), "full": (1.0, 1.0)}
 
 
-def second_order_weights(text: str) -> Array:
+def second_order_weights(text: str, key: str = "second_order") -> Array:
     """Weights (2,) of the second-order mean and variance for a :data:`SECOND_ORDER` name."""
     if text not in SECOND_ORDER:
-        raise ValueError(f"second_order = {text!r}: expected one of {', '.join(SECOND_ORDER)}")
+        raise ValueError(f"{key} = {text!r}: expected one of {', '.join(SECOND_ORDER)}")
     return np.array(SECOND_ORDER[text], float)
 
 

@@ -458,8 +458,6 @@ def test_nav_takes_the_second_order_from_imu_json_or_the_flag(
     assert main([*base, "--out", str(tmp_path / "a")]) == 0
     assert main([*base, "--out", str(tmp_path / "b"), "--second-order", "full"]) == 0
     assert seen == ["mean", "full"]
-    with pytest.raises(SystemExit) as e:
-        main([*base, "--out", str(tmp_path / "c"), "--second-order", "maybe"])
-    assert e.value.code == 2
+    assert main([*base, "--out", str(tmp_path / "c"), "--second-order", "maybe"]) == 2
     err = capsys.readouterr().err
     assert "--second-order" in err and "maybe" in err and len(err.strip().splitlines()) <= 2
