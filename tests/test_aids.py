@@ -1024,21 +1024,19 @@ def test_the_second_order_mean_centres_the_speed_along_a_misheaded_track(drive):
     noise = es.FilterNoise.from_error_model(MODEL)
     sig = dict(SIG, nhc=0.003, odo=0.003)
     yaw_sigma = 0.2
-    moving = (t > 30.0) & (t < 58.0)  # 4 m/s, after the first corner
-    along = {}
-    for name in ("off", "mean"):
-        errs = []
-        for seed in range(24):
-            rng = np.random.default_rng(300 + seed)
-            meas = _measurements(truth, gyro, still, rng, sig)
-            sch = _schedule(still, meas, n, sig)
-            sch.gnss_flag[:] = False
+    moving = (t > 30.0) & (t < 58.0)  # 4 m/s, after the first corner and through the second
+    P0 = SIG0.covariance(YAW0)
+    P0[8, 8] = yaw_sigma**2
+    along = {"off": [], "mean": []}
+    for seed in range(24):  # each seed's data and heading error, navigated both ways
+        rng = np.random.default_rng(300 + seed)
+        sch = _schedule(still, _measurements(truth, gyro, still, rng, sig), n, sig)
+        sch.gnss_flag[:] = False
+        dx0 = np.zeros(15)
+        dx0[8] = rng.normal(0.0, yaw_sigma)
+        x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
+        for name, errs in along.items():
             sch.second_order = aids.second_order_weights(name)
-            P0 = SIG0.covariance(YAW0)
-            P0[8, 8] = yaw_sigma**2
-            dx0 = np.zeros(15)
-            dx0[8] = rng.normal(0.0, yaw_sigma)
-            x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
             out = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free").run(
                 t, gyro, accel, sch
             )
@@ -1046,7 +1044,7 @@ def test_the_second_order_mean_centres_the_speed_along_a_misheaded_track(drive):
             track = v_hat / np.linalg.norm(v_hat, axis=1, keepdims=True)
             e = v_hat - truth.states[1:][moving, 3:5]
             errs.append(np.mean(np.sum(e * track, axis=1)))
-        along[name] = np.array(errs)
+    along = {name: np.array(errs) for name, errs in along.items()}
     expected = 0.5 * 4.0 * yaw_sigma**2  # 0.08 m/s
     assert np.all(along["off"] > 0.0)
     assert along["off"].mean() == pytest.approx(expected, rel=0.2)  # measured: 0.079
