@@ -133,17 +133,17 @@ def test_lever_arm_gyro_noise_is_the_covariance_of_omega_cross_l():
         assert np.allclose(R, emp, rtol=0.02, atol=0.02 * R.max())
 
 
-def _hessian_from_kernel(meas, x, row):
-    """The kernel's M (15, 15) of one row, read back through ``tr(M P) / 2`` with
+def _hessian_from_kernel(meas, x):
+    """The kernel's M (k, 15, 15) of every row, read back through ``tr(M P) / 2`` with
     ``P = (e_a e_b^T + e_b e_a^T) / 2`` for every pair of states."""
-    M = np.zeros((15, 15))
+    M = np.zeros((len(meas.rows), 15, 15))
     for a in range(15):
         for b in range(a + 1):
             P = np.zeros((15, 15))
             P[a, b] += 0.5
             P[b, a] += 0.5
             dy, _ = meas.second_order(x, P, var_w=0.0)
-            M[a, b] = M[b, a] = -2.0 * dy[row]
+            M[:, a, b] = M[:, b, a] = -2.0 * dy
     return M
 
 
@@ -156,15 +156,14 @@ def test_body_velocity_second_order_is_the_hessian_of_the_nonlinear_model(meas, 
     x, bias, w = _nominal(seed)
     z = meas.h(x, bias, w)
     steps = np.r_[[1.0] * 3, [1e-3] * 3, [1e-3] * 3, [1e-4] * 3, [1e-4] * 3]
-    for r in range(len(meas.rows)):
-        M = _hessian_from_kernel(meas, x, r)
-        Mfd = np.zeros((15, 15))
-        for a in range(15):
-            for b in range(15):
-                ea, eb = np.eye(15)[a] * steps[a], np.eye(15)[b] * steps[b]
-                f = [_residual(meas, x, bias, w, sa * ea + sb * eb, z)[r]
-                     for sa, sb in ((1, 1), (1, -1), (-1, 1), (-1, -1))]  # fmt: skip
-                Mfd[a, b] = (f[0] - f[1] - f[2] + f[3]) / (4 * steps[a] * steps[b])
+    Mfd_rows = np.zeros((len(meas.rows), 15, 15))  # every row from one residual per point
+    for a in range(15):
+        for b in range(15):
+            ea, eb = np.eye(15)[a] * steps[a], np.eye(15)[b] * steps[b]
+            f = [_residual(meas, x, bias, w, sa * ea + sb * eb, z)
+                 for sa, sb in ((1, 1), (1, -1), (-1, 1), (-1, -1))]  # fmt: skip
+            Mfd_rows[:, a, b] = (f[0] - f[1] - f[2] + f[3]) / (4 * steps[a] * steps[b])
+    for r, (M, Mfd) in enumerate(zip(_hessian_from_kernel(meas, x), Mfd_rows, strict=True)):
         scale = np.abs(Mfd).max()
         assert scale > 1.0  # a speed of metres per second: the heading's curvature
         assert np.abs(M - Mfd).max() <= 1e-5 * scale, (r, np.abs(M - Mfd).max())
