@@ -176,6 +176,10 @@ def test_aided_nav_after_unusable_gyrocompass_is_refused(static_trial, tmp_path,
         (["drive", "--set", "nonsense"], "--set"),
         (["report", "--ordering-seeds", "-3"], "--ordering-seeds"),
         (["report", "--seeds", "0"], "--seeds"),
+        (["mc", "--workers", "0"], "--workers"),
+        (["mc", "--aids", ","], "--aids"),
+        (["mc", "--aids", "zupt,zupt"], "--aids"),
+        (["mc", "--aids", "zupt,warp"], "unknown aid 'warp'"),
     ],
 )
 def test_bad_input_gets_one_line_and_exit_2(args, needle, capsys):
