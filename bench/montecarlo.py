@@ -259,6 +259,26 @@ def band_fraction(values: np.ndarray, dof: int, runs: int, p: float = 0.95) -> f
     return float(np.mean((v >= lo) & (v <= hi)))
 
 
+#: names of :func:`speed_regimes`' epoch classes
+REGIMES = ("moving", "rest", "between")
+
+
+def speed_regimes(nees: list[dict[str, Any]], n: int) -> dict[str, np.ndarray] | None:
+    """Masks (n,) of the first ``n`` epochs by the runs' true speed (``speed_m_s``).
+
+    ``moving``: from :data:`MOVING_SPEED_M_S` on every run; ``rest``: below
+    :data:`REST_SPEED_M_S` on every run; ``between``: the others (starting, stopping, or
+    runs that disagree). They partition the epochs. None when a run lacks the speed
+    (results from before it was recorded).
+    """
+    if not nees or any("speed_m_s" not in r for r in nees):
+        return None
+    speed = np.array([r["speed_m_s"][:n] for r in nees])
+    moving = np.all(speed >= MOVING_SPEED_M_S, axis=0)
+    rest = np.all(speed < REST_SPEED_M_S, axis=0)
+    return {"moving": moving, "rest": rest, "between": ~(moving | rest)}
+
+
 def axis_summary(nees: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
     """Per axis (:data:`AXIS_SERIES`) over the runs' ``nees`` series: where the error lies.
 
@@ -271,9 +291,9 @@ def axis_summary(nees: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
     if not nees or any(any(k not in r for k in (*AXIS_SERIES, "speed_m_s")) for r in nees):
         return {}
     n = min(len(r["t"]) for r in nees)
-    speed = np.array([r["speed_m_s"][:n] for r in nees])
-    moving = np.all(speed >= MOVING_SPEED_M_S, axis=0)
-    rest = np.all(speed < REST_SPEED_M_S, axis=0)
+    regimes = speed_regimes(nees, n)
+    assert regimes is not None
+    moving, rest = regimes["moving"], regimes["rest"]
 
     def mean(v: np.ndarray, m: np.ndarray) -> float | None:
         return float(np.mean(v[m])) if m.any() else None
@@ -370,11 +390,16 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
             summ["updates"] = upd
         if "nees" in results[0]["aids"][aids]:
             n = min(len(r["aids"][aids]["nees"]["t"]) for r in results)
+            regimes = speed_regimes([r["aids"][aids]["nees"] for r in results], n) or {}
             cons: dict[str, Any] = {}
             for block in (*BLOCKS, VELOCITY_RC):
                 avg = np.mean([r["aids"][aids]["nees"][block][:n] for r in results], axis=0)
                 cons[block] = {"mean": float(np.mean(avg)),
                                "band_fraction": band_fraction(avg, 3, len(results), p)}
+                for name, m in regimes.items():  # the same share, epochs split by speed
+                    cons[block][f"band_fraction_{name}"] = (
+                        band_fraction(avg[m], 3, len(results), p) if m.any() else None
+                    )
             for name in results[0]["aids"][aids]["nis"]:
                 nis_runs = [r["aids"][aids]["nis"] for r in results]
                 per = [x[name] for x in nis_runs if name in x]

@@ -15,10 +15,14 @@ def _band(dof: int, runs: int, p: float = 0.95) -> tuple[float, float]:
 
 
 def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str) -> Path:
-    """Run-averaged NEES (position, velocity, attitude) and NIS per type over time, with bands."""
+    """Run-averaged NEES (position, velocity, attitude) and NIS per type over time, with bands.
+
+    Grey spans mark the epochs at rest on every run (``bench.montecarlo.speed_regimes``).
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
+    from bench.montecarlo import speed_regimes
     from ins.atomic import atomic_write
 
     runs = [r["aids"][aids] for r in results]
@@ -27,7 +31,13 @@ def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str)
     nis_names = sorted(set().union(*(r.get("nis", {}).keys() for r in runs)))
     fig = Figure(figsize=(10, 2.2 * (3 + len(nis_names))))
     FigureCanvasAgg(fig)
-    axes = fig.subplots(3 + len(nis_names), 1)
+    axes = fig.subplots(3 + len(nis_names), 1, sharex=True)
+    regimes = speed_regimes([r["nees"] for r in runs], n)
+    if regimes is not None and regimes["rest"].any():
+        edges = np.flatnonzero(np.diff(np.r_[0, regimes["rest"].astype(int), 0]))
+        for j, (a, b) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+            for ax in axes:
+                ax.axvspan(t[a], t[b - 1], color="0.85", lw=0, label="at rest" if j == 0 else None)
     for ax, block in zip(axes[:3], ("position", "velocity", "attitude"), strict=True):
         avg = np.mean([r["nees"][block][:n] for r in runs], axis=0)
         lo, hi = _band(3, len(runs))

@@ -48,21 +48,26 @@ def _fmt(v: Any, digits: int = 3) -> str:
 def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
     """Markdown lines of one aid set's NEES/NIS summary (``summarise()["aids"][a]``).
 
-    The blocks' and measurement types' means and band fractions, then the per-axis table
-    where the runs recorded it; empty when the runs recorded no NEES.
+    The blocks' and measurement types' means and band fractions (the blocks' also split by
+    the true speed, ``bench.montecarlo.speed_regimes``, where the runs recorded it), then
+    the per-axis table; empty when the runs recorded no NEES.
     """
+    from bench.montecarlo import REGIMES
+
     c = summ.get("consistency")
     if not c:
         return []
     lines = [
-        f"The share of epochs whose seed-averaged NEES/NIS lies in the two-sided "
-        f"{100 * p:g} % chi-square band.",
+        "The share of epochs whose seed-averaged NEES/NIS lies in the two-sided",
+        f"{100 * p:g} % chi-square band; of the NEES also the share of the moving epochs,",
+        "of those at rest and of those between (starting and stopping), as in the axes below.",
         "",
-        "| quantity | mean (expected: dof) | epochs inside the band |",
-        "|---|---|---|",
+        "| quantity | mean (expected: dof) | epochs inside the band | moving | at rest | between |",
+        "|---|---|---|---|---|---|",
     ]
     for k, v in c.items():
-        lines.append(f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['band_fraction'], 3)} |")
+        split = " | ".join(_fmt(v.get(f"band_fraction_{r}"), 3) for r in REGIMES)
+        lines.append(f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['band_fraction'], 3)} | {split} |")
     ax = summ.get("consistency_axes")
     if ax:
         lines += ["", *axis_table(ax)]
@@ -79,7 +84,8 @@ def axis_table(ax: dict[str, Any]) -> list[str]:
         "position and velocity along the estimated track, across it and down, the attitude",
         f"about the body axes. Moving: {ep['moving']} of the {ep['all']} epochs, true speed",
         f"from {MOVING_SPEED_M_S:g} m/s on every seed; at rest: {ep['rest']}, below",
-        f"{REST_SPEED_M_S * 1e3:g} mm/s on every seed.",
+        f"{REST_SPEED_M_S * 1e3:g} mm/s on every seed; between: the other "
+        f"{ep['all'] - ep['moving'] - ep['rest']}.",
         "",
         "| axis | all epochs | moving | at rest | epochs inside the band (1 dof) |",
         "|---|---|---|---|---|",

@@ -142,6 +142,34 @@ def test_axis_summary_splits_moving_and_rest_epochs():
     assert axis_summary(runs) == {}
 
 
+def test_the_band_fractions_split_by_speed_partition_the_epochs():
+    from scipy.stats import chi2
+
+    from bench.montecarlo import BLOCKS, VELOCITY_RC, summarise
+
+    lo, hi = chi2.ppf([0.025, 0.975], 6) / 2  # 2 runs x 3 dof
+    speed = [0.0, 0.0, 0.001, 0.1, 1.0, 2.0, 2.0, 0.5]  # rest 3, between 1, moving 4
+    inside, outside = (lo + hi) / 2, hi + 1.0
+    velocity = [inside, outside, outside, outside, inside, inside, inside, outside]
+    results = []
+    for seed in (1, 2):  # the same series on both runs: their average is the series
+        nees = {k: [inside] * 8 for k in (*BLOCKS, VELOCITY_RC)}
+        nees |= {"velocity": velocity, "t": list(range(8)), "speed_m_s": speed}
+        results.append({"seed": seed, "aids": {"zupt": {
+            "metrics": {"final_error_m": 1.0}, "nees": nees, "nis": {}}}})  # fmt: skip
+    c = summarise(results)["aids"]["zupt"]["consistency"]["velocity"]
+    assert c["band_fraction"] == 4 / 8
+    assert (c["band_fraction_rest"], c["band_fraction_between"]) == (1 / 3, 0.0)
+    assert c["band_fraction_moving"] == 3 / 4
+    assert 3 * c["band_fraction_rest"] + c["band_fraction_between"] + 4 * c[
+        "band_fraction_moving"
+    ] == pytest.approx(8 * c["band_fraction"])
+    for r in results:  # results from before the speed was recorded: no split
+        del r["aids"]["zupt"]["nees"]["speed_m_s"]
+    c = summarise(results)["aids"]["zupt"]["consistency"]["velocity"]
+    assert c["band_fraction"] == 4 / 8 and "band_fraction_moving" not in c
+
+
 def test_the_report_tabulates_the_axes():
     from bench.montecarlo import AXIS_SERIES
     from bench.report import axis_table
@@ -160,12 +188,31 @@ def test_the_consistency_table_lists_every_block_and_type_then_the_axes():
     from bench.montecarlo import AXIS_SERIES
     from bench.report import consistency_table
 
-    cons = {"position": {"mean": 3.1, "band_fraction": 0.9321},
+    cons = {"position": {"mean": 3.1, "band_fraction": 0.9321, "band_fraction_moving": 1.0,
+                         "band_fraction_rest": 0.5, "band_fraction_between": None},
             "nis_nhc": {"mean": 1.2, "dim": 2, "band_fraction": 0.365}}  # fmt: skip
     ax = {k: {"mean": 1.0, "moving": 1.0, "rest": 1.0, "band_fraction": 1.0} for k in AXIS_SERIES}
     ax["epochs"] = {"all": 3, "moving": 2, "rest": 1}
     lines = consistency_table({"consistency": cons, "consistency_axes": ax}, p=0.99)
-    assert "two-sided 99 % chi-square band" in lines[0]
-    assert "| position | 3.10 | 0.932 |" in lines and "| nis_nhc | 1.20 | 0.365 |" in lines
+    assert lines[1].startswith("99 % chi-square band")
+    assert "| position | 3.10 | 0.932 | 1.000 | 0.500 | - |" in lines
+    assert "| nis_nhc | 1.20 | 0.365 | - | - | - |" in lines  # no split of the NIS
     assert sum(ln.startswith("| attitude_yaw |") for ln in lines) == 1
     assert consistency_table({"median_final_error_m": 1.0}) == []  # a run without --nees
+
+
+@pytest.mark.parametrize("with_speed", [True, False])
+def test_the_consistency_figure_is_written_with_or_without_the_speed(tmp_path, with_speed):
+    from bench.plot_mc import plot_consistency
+
+    rng = np.random.default_rng(7)
+    results = []
+    for seed in (1, 2):
+        nees = {k: rng.chisquare(3, 8).tolist() for k in ("position", "velocity", "attitude")}
+        nees["t"] = list(range(8))
+        if with_speed:
+            nees["speed_m_s"] = [0.0, 0.0, 0.1, 1.0, 1.0, 0.0, 0.0, 0.0]
+        nis = {"nhc": {"t": [2.0, 3.0], "nis": rng.chisquare(2, 2).tolist(), "dim": 2}}
+        results.append({"seed": seed, "aids": {"zupt+nhc": {"nees": nees, "nis": nis}}})
+    out = plot_consistency(tmp_path / "c.png", results, "zupt+nhc")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
