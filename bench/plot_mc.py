@@ -21,6 +21,7 @@ def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str)
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    from matplotlib.ticker import FuncFormatter, NullFormatter
 
     from bench.montecarlo import speed_regimes
     from ins.atomic import atomic_write
@@ -54,6 +55,11 @@ def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str)
         ax.axhspan(lo, hi, color="tab:green", alpha=0.2, label="95 % band")
         ax.legend(loc="upper right", fontsize=8)
         ax.set_ylabel("NIS")
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    for ax in axes:  # plain numbers on the log axes (4 and 0.5, not 4 x 10^0)
+        lo, hi = ax.get_ylim()
+        ax.yaxis.set_major_formatter(plain)
+        ax.yaxis.set_minor_formatter(plain if hi < 20 * lo else NullFormatter())
     axes[-1].set_xlabel("time, s")
     fig.suptitle(f"{aids}: consistency over {len(runs)} seeds")
     fig.tight_layout()
