@@ -288,11 +288,12 @@ def axis_summary(nees: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
     the share of epochs inside the two-sided band (1 dof). Empty when a run lacks them
     (results from before they were recorded).
     """
-    if not nees or any(any(k not in r for k in (*AXIS_SERIES, "speed_m_s")) for r in nees):
+    if not nees or any(any(k not in r for k in AXIS_SERIES) for r in nees):
         return {}
     n = min(len(r["t"]) for r in nees)
     regimes = speed_regimes(nees, n)
-    assert regimes is not None
+    if regimes is None:
+        return {}
     moving, rest = regimes["moving"], regimes["rest"]
 
     def mean(v: np.ndarray, m: np.ndarray) -> float | None:

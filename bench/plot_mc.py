@@ -24,6 +24,7 @@ def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str)
     from matplotlib.ticker import FuncFormatter, NullFormatter
 
     from bench.montecarlo import speed_regimes
+    from ins import detect
     from ins.atomic import atomic_write
 
     runs = [r["aids"][aids] for r in results]
@@ -34,9 +35,8 @@ def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str)
     FigureCanvasAgg(fig)
     axes = fig.subplots(3 + len(nis_names), 1, sharex=True)
     regimes = speed_regimes([r["nees"] for r in runs], n)
-    if regimes is not None and regimes["rest"].any():
-        edges = np.flatnonzero(np.diff(np.r_[0, regimes["rest"].astype(int), 0]))
-        for j, (a, b) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+    if regimes is not None:
+        for j, (a, b) in enumerate(detect.runs(regimes["rest"])):
             for ax in axes:
                 ax.axvspan(t[a], t[b - 1], color="0.85", lw=0, label="at rest" if j == 0 else None)
     for ax, block in zip(axes[:3], ("position", "velocity", "attitude"), strict=True):
