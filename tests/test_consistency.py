@@ -74,6 +74,9 @@ AID_SETS = ["none", "zupt", "zupt+nhc", "zupt+nhc+odo"]
 BAND_P = 0.99
 MIN_FRACTION = 0.9
 
+#: one xdist worker runs the module, so its Monte Carlo fixture is computed once
+pytestmark = pytest.mark.xdist_group("consistency")
+
 
 @pytest.fixture(scope="module")
 def monte_carlo():
