@@ -39,28 +39,31 @@ def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str)
         for j, (a, b) in enumerate(detect.runs(regimes["rest"])):
             for ax in axes:
                 ax.axvspan(t[a], t[b - 1], color="0.85", lw=0, label="at rest" if j == 0 else None)
-    for ax, block in zip(axes[:3], ("position", "velocity", "attitude"), strict=True):
+    blocks = ("position", "velocity", "attitude")
+    for i, (ax, block) in enumerate(zip(axes[:3], blocks, strict=True)):
         avg = np.mean([r["nees"][block][:n] for r in runs], axis=0)
         lo, hi = _band(3, len(runs))
-        ax.semilogy(t, avg, lw=0.7, label=f"average NEES, {block}")
-        ax.axhspan(lo, hi, color="tab:green", alpha=0.2, label="95 % band")
-        ax.legend(loc="upper right", fontsize=8)
-        ax.set_ylabel("NEES")
+        ax.semilogy(t, avg, lw=0.7, label="average over the seeds" if i == 0 else None)
+        ax.axhspan(lo, hi, color="tab:green", alpha=0.2, label="95 % band" if i == 0 else None)
+        ax.set_ylabel(f"NEES, {block}")
     for ax, name in zip(axes[3:], nis_names, strict=True):
         per = [r["nis"][name] for r in runs if name in r.get("nis", {})]
         m = min(len(x["nis"]) for x in per)
         avg = np.mean([np.abs(x["nis"][:m]) for x in per], axis=0)
         lo, hi = _band(per[0]["dim"], len(per))
-        ax.semilogy(np.asarray(per[0]["t"][:m]), avg, ".", ms=2, label=f"average NIS, {name}")
-        ax.axhspan(lo, hi, color="tab:green", alpha=0.2, label="95 % band")
-        ax.legend(loc="upper right", fontsize=8)
-        ax.set_ylabel("NIS")
+        ax.semilogy(np.asarray(per[0]["t"][:m]), avg, ".", ms=2)
+        ax.axhspan(lo, hi, color="tab:green", alpha=0.2)
+        ax.set_ylabel(f"NIS, {name}")
     plain = FuncFormatter(lambda v, _: f"{v:g}")
     for ax in axes:  # plain numbers on the log axes (4 and 0.5, not 4 x 10^0)
         lo, hi = ax.get_ylim()
         ax.yaxis.set_major_formatter(plain)
         ax.yaxis.set_minor_formatter(plain if hi < 20 * lo else NullFormatter())
     axes[-1].set_xlabel("time, s")
-    fig.suptitle(f"{aids}: consistency over {len(runs)} seeds")
-    fig.tight_layout()
+    inch = 1 / fig.get_figheight()  # one inch in figure coordinates
+    fig.suptitle(f"{aids}: consistency over {len(runs)} seeds", y=1 - 0.1 * inch, va="top")
+    # one legend between the title and the panels, where it hides no data
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="upper center", ncol=3, fontsize=8,
+               frameon=False, bbox_to_anchor=(0.5, 1 - 0.4 * inch))
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.6 * inch))
     return Path(atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=100), mode="wb"))
