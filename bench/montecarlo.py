@@ -11,7 +11,9 @@ estimation error squared of the position, velocity and attitude blocks at every 
 epoch, ``e_k^T P_k^-1 e_k`` with the truth error ``e_k`` and the filter's covariance
 ``P_k``, and the NIS of every measurement. Averaged over N seeds, N * NEES is chi-square
 with 3N degrees of freedom for a consistent filter; :func:`band_fraction` gives the share
-of epochs inside the two-sided 95 % band.
+of epochs inside the two-sided 95 % band. The NIS tests the innovations' size; their
+lag-1 correlation, pooled over the seeds (``ins.aids.lag1_correlation``), tests their
+whiteness.
 """
 
 from __future__ import annotations
@@ -198,7 +200,7 @@ def run_seed(args: tuple[Any, int, Sequence[str], bool]) -> dict[str, Any]:
             inn = run.extras["result"].innovations
             entry["nis"] = {
                 name: {"t": inn.of(name).t.tolist(), "nis": inn.of(name).nis.tolist(),
-                       "dim": u["dim"]}
+                       "dim": u["dim"], "lag1": list(inn.lag1_sums(name))}
                 for name, u in inn.summary().items()
             }  # fmt: skip
         out["aids"][aids] = entry
@@ -375,8 +377,13 @@ def paired_differences(
 def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
     """Medians of the metrics per aid set and, where recorded, NEES/NIS band fractions.
 
+    Each NIS entry also holds ``lag1``, its innovations' whiteness test pooled over the
+    seeds (``ins.aids.lag1_correlation``), where the runs recorded it.
+
     ``paired`` holds :func:`paired_differences` of the final error and of the 2drms.
     """
+    from ins.aids import lag1_correlation
+
     keys = ("twodrms_m", "final_error_m", "drift_pct", "predicted_twodrms_m", "max_error_m")
     out: dict[str, Any] = {"seeds": [r["seed"] for r in results], "aids": {}}
     for aids in results[0]["aids"]:
@@ -409,6 +416,8 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
                 dim = per[0]["dim"]
                 cons[f"nis_{name}"] = {"mean": float(np.mean(vals)), "dim": dim,
                                        "band_fraction": band_fraction(vals, dim, len(per), p)}
+                if all("lag1" in x for x in per):  # whiteness, pooled over the seeds
+                    cons[f"nis_{name}"]["lag1"] = lag1_correlation([x["lag1"] for x in per])
             summ["consistency"] = cons
             axes = axis_summary([r["aids"][aids]["nees"] for r in results], p)
             if axes:

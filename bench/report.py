@@ -49,8 +49,9 @@ def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
     """Markdown lines of one aid set's NEES/NIS summary (``summarise()["aids"][a]``).
 
     The blocks' and measurement types' means and band fractions (the blocks' also split by
-    the true speed, ``bench.montecarlo.speed_regimes``, where the runs recorded it), then
-    the per-axis table; empty when the runs recorded no NEES.
+    the true speed, ``bench.montecarlo.speed_regimes``, where the runs recorded it; the
+    types' also their innovations' lag-1 correlation, where recorded), then the per-axis
+    table; empty when the runs recorded no NEES.
     """
     from bench.montecarlo import REGIMES
 
@@ -60,14 +61,23 @@ def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
     lines = [
         "The share of epochs whose seed-averaged NEES/NIS lies in the two-sided",
         f"{100 * p:g} % chi-square band; of the NEES also the share of the moving epochs,",
-        "of those at rest and of those between (starting and stopping), as in the axes below.",
+        "of those at rest and of those between (starting and stopping), as in the axes below;",
+        "of the NIS also the lag-1 correlation of the normalised innovations, pooled over the",
+        "seeds, and its 95 % limit for white ones (ins.aids.lag1_correlation).",
         "",
-        "| quantity | mean (expected: dof) | epochs inside the band | moving | at rest | between |",
-        "|---|---|---|---|---|---|",
+        "| quantity | mean (expected: dof) | epochs inside the band | moving | at rest | between "
+        "| lag-1 correlation (white: within) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for k, v in c.items():
         split = " | ".join(_fmt(v.get(f"band_fraction_{r}"), 3) for r in REGIMES)
-        lines.append(f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['band_fraction'], 3)} | {split} |")
+        w = v.get("lag1") or {}
+        white = "-" if w.get("correlation") is None else (
+            f"{w['correlation']:+.3f} (+-{w['bound']:.3f})"
+        )
+        lines.append(
+            f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['band_fraction'], 3)} | {split} | {white} |"
+        )
     ax = summ.get("consistency_axes")
     if ax:
         lines += ["", *axis_table(ax)]

@@ -386,7 +386,8 @@ def _delay_arg(text: str) -> list[float]:
 #: written by the trial and read back by ``insbench nav`` (with the filter's estimated scale
 #: factors, so that the log is re-navigated as the trial navigated it)
 VEHICLE_KEYS = (
-    "zupt_sigma_m_s", "zupt_interval_s", "rest_noise_window_s", "nhc_sigma_m_s",
+    "zupt_sigma_m_s", "zupt_interval_s", "zaru_interval_s", "rest_noise_window_s",
+    "nhc_sigma_m_s",
     "nhc_sigma_per_speed", "nhc_interval_s", "nhc_slip_s",
     "odo_slip_s", "estimate_scale_factors", "estimate_aid_params", "nhc_param_sigma",
     "odo_param_sigma", "second_order",

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.stats import chi2
+from scipy.stats import chi2, norm
 
 from ins import earth
 from ins import errorstate as es
@@ -120,12 +120,16 @@ class AidConfig:
     #: 0.1 mm/s rms where the detector fires (its settings, 0.35 mm/s every 0.2 s, are in
     #: bench.trial.aiding_data)
     zupt_sigma_m_s: float = 0.0015
-    #: time between ZUPT updates at a standstill, s (0: every sample; the ZARU stays at
-    #: every sample). A tight ZUPT at every sample tests one step of the velocity
+    #: time between ZUPT updates at a standstill, s (0: every sample; the ZARU has its own,
+    #: ``zaru_interval_s``). A tight ZUPT at every sample tests one step of the velocity
     #: integration, and the three-sample rule of point samples (ins.strapdown) carries only
     #: 0.63 of a white sample's variance into one step, correlated with the next two; a few
     #: samples apart the updates see nearly the white-noise growth the filter models.
     zupt_interval_s: float = 0.0
+    #: time between ZARU updates at a standstill, s (0: every sample). Neighbouring gyro
+    #: samples are correlated (the low-pass, a held A/D code), and a ZARU at every sample
+    #: counts the same noise several times as independent information on the gyro bias.
+    zaru_interval_s: float = 0.0
     #: window, s, over which the accelerometer samples' own variance (per axis, centred)
     #: sets the accelerometer white noise at a standstill, never above the error model's
     #: (0: the model's throughout). An A/D whose input noise is below one count holds one
@@ -332,7 +336,9 @@ def build_schedule(
         # paper: the paper's H = [0 I 0].
         s.zupt_oc[:] = 1.0 if "zupt" in names else 0.0
     if "zupt" in names:
-        s.zaru_flag[:] = still
+        every = _every(config, "zaru_interval_s", dt)
+        for a, b in runs(still):  # as the ZUPT's: the every-th sample of each standstill
+            s.zaru_flag[a + every - 1 : b : every] = True
         s.zaru_sigma = np.hypot(s.gyro_sigma, config.zaru_extra_rad_s)
     if "nhc" in names:
         every = _every(config, "nhc_interval_s", dt)
@@ -464,6 +470,30 @@ class InnovationLog:
                 "position_change_m": float(np.hypot(*self.change[k, 0:2].T).sum()),
             }
         return out
+
+    def lag1_sums(self, name: str) -> tuple[float, float, float, int]:
+        """Return the whiteness test's sums ``(sum zz', sum z^2, sum z'^2, n)`` of one type.
+
+        ``z = y / sigma`` per component (its predicted sigma), ``z'`` the same component of
+        the type's next accepted update, over the pairs of accepted updates one update
+        interval apart (the median spacing of the type's updates; gaps between its runs,
+        and the pairs a rejected update would have split, are left out), ``n``
+        the number of component pairs. A consistent filter's innovations are white, so
+        ``sum zz' / sqrt(sum z^2 sum z'^2)`` (:func:`lag1_correlation`) is about
+        ``N(0, 1 / n)``: the NIS tests their size, this their independence. Summed over
+        runs the sums pool.
+        """
+        sel = self.of(name)
+        if sel.t.size < 2:
+            return 0.0, 0.0, 0.0, 0
+        step = float(np.median(np.diff(sel.t)))  # of all its updates, the rejected too
+        ok = sel.nis >= 0
+        t, z = sel.t[ok], sel.y[ok] / sel.sigma[ok]
+        pair = np.abs(np.diff(t) - step) < 0.25 * step
+        a, b = z[:-1][pair], z[1:][pair]
+        fin = np.isfinite(a) & np.isfinite(b)
+        a, b = a[fin], b[fin]
+        return float(np.sum(a * b)), float(np.sum(a * a)), float(np.sum(b * b)), int(a.size)
 
     def write_csv(self, path) -> None:
         """innovations.csv: t_s, type, unit, dim, y1..y3, sigma1..sigma3, nis, accepted, d_*.
@@ -661,6 +691,24 @@ def nis_band_fraction(nis: ArrayLike, dof: int, runs: int = 1, p: float = 0.95) 
         a = a.mean(axis=-1)
     lo, hi = chi2.ppf([(1 - p) / 2, (1 + p) / 2], dof * runs) / runs
     return float(np.mean((a >= lo) & (a <= hi)))
+
+
+def lag1_correlation(sums: ArrayLike, p: float = 0.95) -> dict[str, float | int | None]:
+    """Return the whiteness test of :meth:`InnovationLog.lag1_sums` (one tuple, or rows pooled).
+
+    ``correlation`` ``sum zz' / sqrt(sum z^2 sum z'^2)``; ``bound`` its two-sided ``p``
+    limit for white innovations, ``1.96 / sqrt(n)`` at 95 % (n component pairs); ``pairs``
+    n. ``correlation`` and ``bound`` are None without pairs.
+    """
+    a = np.atleast_2d(np.asarray(sums, float)).sum(axis=0)
+    n = int(a[3])
+    if n == 0 or not a[1] > 0 or not a[2] > 0:
+        return {"correlation": None, "bound": None, "pairs": n}
+    return {
+        "correlation": float(a[0] / np.sqrt(a[1] * a[2])),
+        "bound": float(norm.ppf((1 + p) / 2) / np.sqrt(n)),
+        "pairs": n,
+    }
 
 
 # --- pipeline adapter and aiding-log files ----------------------------------------------------

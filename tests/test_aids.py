@@ -259,6 +259,57 @@ def test_monte_carlo_nis_of_every_measurement_type(monte_carlo, name):
     )
 
 
+@pytest.mark.parametrize("name", ["velocity", "zaru", "nhc", "odometer", "gnss"])
+def test_monte_carlo_innovations_of_every_measurement_type_are_white(monte_carlo, name):
+    # A consistent filter's innovations are white (the NIS tests their size only): their
+    # lag-1 correlation, pooled over the runs, lies within its limit (99.9 %, 3.29 / sqrt(n),
+    # for five types; measured: |rho| 0.06-1.24 of the 95 % limit, the GNSS the largest).
+    logs = [aids.InnovationLog(o.upd_t, o.upd_type, o.upd_y, o.upd_sigma, o.upd_nis,
+                               o.upd_change) for o, _ in monte_carlo]  # fmt: skip
+    w = aids.lag1_correlation([log.lag1_sums(name) for log in logs], p=0.999)
+    assert w["pairs"] > 100
+    assert abs(w["correlation"]) < w["bound"], (name, w)
+
+
+def _odometer_log(y, t=None, nis=None):
+    u = len(y)
+    t = np.arange(u) * 0.05 if t is None else t
+    yy = np.full((u, 3), np.nan)
+    yy[:, 0] = y
+    sig = np.full((u, 3), np.nan)
+    sig[:, 0] = 2.0
+    code = ms.TYPE_NAMES.index("odometer")
+    nis = (yy[:, 0] / 2.0) ** 2 if nis is None else nis
+    return aids.InnovationLog(t, np.full(u, code), yy, sig, nis, np.zeros((u, 15)))
+
+
+def test_the_whiteness_test_tells_white_innovations_from_differenced_ones():
+    rng = np.random.default_rng(5)
+    e = rng.normal(0.0, 2.0, 20_001)
+    white = aids.lag1_correlation(_odometer_log(e[1:]).lag1_sums("odometer"))
+    assert white["pairs"] == 19_999 and abs(white["correlation"]) < white["bound"]
+    # the quantisation of an encoder: each speed error is the difference of two roundings
+    diffd = aids.lag1_correlation(_odometer_log(np.diff(e)).lag1_sums("odometer"))
+    assert diffd["correlation"] == pytest.approx(-0.5, abs=0.02)
+    assert white["bound"] == pytest.approx(1.96 / np.sqrt(19_999), rel=1e-3)
+
+
+def test_the_whiteness_test_pairs_neighbours_only_and_pools_runs():
+    y = np.array([1.0, 2.0, -1.0, 3.0, 0.5, -2.0])
+    t = np.array([0.0, 0.2, 0.4, 5.0, 5.2, 5.4])  # a gap between two runs of updates
+    num, a, b, n = _odometer_log(y, t).lag1_sums("odometer")
+    # pairs (1, 2), (2, -1), (3, 0.5), (0.5, -2) of y, z = y / 2
+    assert n == 4 and num == pytest.approx((2 - 2 + 1.5 - 1) / 4)
+    assert a == pytest.approx((1 + 4 + 9 + 0.25) / 4) and b == pytest.approx((4 + 1 + 0.25 + 4) / 4)
+    nis = (y / 2.0) ** 2
+    nis[1] = -nis[1]  # rejected by the gate: its two pairs are left out
+    assert _odometer_log(y, t, nis).lag1_sums("odometer")[3] == 2
+    pooled = aids.lag1_correlation([(1.0, 4.0, 4.0, 10), (-3.0, 4.0, 4.0, 10)])
+    assert pooled["correlation"] == pytest.approx(-2.0 / 8.0) and pooled["pairs"] == 20
+    assert aids.lag1_correlation((0.0, 0.0, 0.0, 0))["correlation"] is None
+    assert _odometer_log(y[:1], t[:1]).lag1_sums("odometer") == (0.0, 0.0, 0.0, 0)
+
+
 def test_a_noiseless_run_has_zero_error_and_converges_from_an_offset(drive):
     t, gyro, accel, truth, still = drive
     n = t.size
@@ -347,7 +398,7 @@ def test_second_order_names_set_the_schedules_weights():
         aids.build_schedule("nhc", t, gyro, accel, MODEL, config=aids.AidConfig(second_order="yes"))
 
 
-def test_zupts_are_spaced_within_each_standstill(drive):
+def test_zupts_and_zarus_are_spaced_within_each_standstill(drive):
     t, gyro, accel, truth, still = drive
     spaced = aids.AidConfig(zupt_interval_s=4 * DT)
     s, _ = aids.build_schedule("zupt+nhc", t, gyro, accel, MODEL, standstill=still, config=spaced)
@@ -362,6 +413,16 @@ def test_zupts_are_spaced_within_each_standstill(drive):
         aids.build_schedule(
             "zupt", t, gyro, accel, MODEL, standstill=still,
             config=aids.AidConfig(zupt_interval_s=-0.1),
+        )  # fmt: skip
+    # the ZARU on its own spacing, the ZUPT at every sample
+    zaru3 = aids.AidConfig(zaru_interval_s=3 * DT)
+    s, _ = aids.build_schedule("zupt", t, gyro, accel, MODEL, standstill=still, config=zaru3)
+    assert np.array_equal(s.zaru_flag, still & (pos % 3 == 0))
+    assert np.array_equal(s.vel_flag, still)
+    with pytest.raises(ValueError, match="zaru_interval_s = nan: expected"):
+        aids.build_schedule(
+            "zupt", t, gyro, accel, MODEL, standstill=still,
+            config=aids.AidConfig(zaru_interval_s=float("nan")),
         )  # fmt: skip
 
 

@@ -190,13 +190,16 @@ def test_the_consistency_table_lists_every_block_and_type_then_the_axes():
 
     cons = {"position": {"mean": 3.1, "band_fraction": 0.9321, "band_fraction_moving": 1.0,
                          "band_fraction_rest": 0.5, "band_fraction_between": None},
-            "nis_nhc": {"mean": 1.2, "dim": 2, "band_fraction": 0.365}}  # fmt: skip
+            "nis_nhc": {"mean": 1.2, "dim": 2, "band_fraction": 0.365,
+                        "lag1": {"correlation": -0.3014, "bound": 0.021, "pairs": 8700}},
+            "nis_zaru": {"mean": 3.0, "dim": 3, "band_fraction": 0.95}}  # fmt: skip
     ax = {k: {"mean": 1.0, "moving": 1.0, "rest": 1.0, "band_fraction": 1.0} for k in AXIS_SERIES}
     ax["epochs"] = {"all": 3, "moving": 2, "rest": 1}
     lines = consistency_table({"consistency": cons, "consistency_axes": ax}, p=0.99)
     assert lines[1].startswith("99 % chi-square band")
-    assert "| position | 3.10 | 0.932 | 1.000 | 0.500 | - |" in lines
-    assert "| nis_nhc | 1.20 | 0.365 | - | - | - |" in lines  # no split of the NIS
+    assert "| position | 3.10 | 0.932 | 1.000 | 0.500 | - | - |" in lines
+    assert "| nis_nhc | 1.20 | 0.365 | - | - | - | -0.301 (+-0.021) |" in lines  # no split
+    assert "| nis_zaru | 3.00 | 0.950 | - | - | - | - |" in lines  # recorded before lag1
     assert sum(ln.startswith("| attitude_yaw |") for ln in lines) == 1
     assert consistency_table({"median_final_error_m": 1.0}) == []  # a run without --nees
 
