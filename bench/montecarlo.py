@@ -417,7 +417,7 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
                 cons[f"nis_{name}"] = {"mean": float(np.mean(vals)), "dim": dim,
                                        "band_fraction": band_fraction(vals, dim, len(per), p)}
                 if all("lag1" in x for x in per):  # whiteness, pooled over the seeds
-                    cons[f"nis_{name}"]["lag1"] = lag1_correlation([x["lag1"] for x in per])
+                    cons[f"nis_{name}"]["lag1"] = lag1_correlation([x["lag1"] for x in per], p)
             summ["consistency"] = cons
             axes = axis_summary([r["aids"][aids]["nees"] for r in results], p)
             if axes:

@@ -33,11 +33,10 @@ def _mc(
     if nees:
         from bench.plot_mc import plot_consistency
 
-        for a in aids:
+        for a in aids:  # beside report.md; named relative to it
             if a != "none":
-                summary.setdefault("figures", []).append(
-                    str(plot_consistency(out.parent.parent / f"consistency_{a}.png", results, a))
-                )
+                fig = plot_consistency(out.parent.parent / f"consistency_{a}.png", results, a)
+                summary.setdefault("figures", []).append(fig.name)
     return summary
 
 
@@ -63,7 +62,7 @@ def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
         f"{100 * p:g} % chi-square band; of the NEES also the share of the moving epochs,",
         "of those at rest and of those between (starting and stopping), as in the axes below;",
         "of the NIS also the lag-1 correlation of the normalised innovations, pooled over the",
-        "seeds, and its 95 % limit for white ones (ins.aids.lag1_correlation).",
+        f"seeds, and its {100 * p:g} % limit for white ones (ins.aids.lag1_correlation).",
         "",
         "| quantity | mean (expected: dof) | epochs inside the band | moving | at rest | between "
         "| lag-1 correlation (white: within) |",
