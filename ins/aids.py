@@ -450,9 +450,11 @@ class InnovationLog:
         """Per measurement type present: what its updates saw and what they did.
 
         ``count`` updates (``rejected`` of them by the gate), innovation ``dim``, the mean
-        ``mean_nis``; the summed change of the heading ``heading_change_deg`` (net) and
-        ``heading_change_abs_deg`` (of the magnitudes), and ``position_change_m``, the summed
-        horizontal moves of the position.
+        ``mean_nis`` and the whiteness test ``lag1_correlation`` with its 95 % limit
+        ``lag1_bound`` (:meth:`lag1_sums`; None below two updates a run apart); the summed
+        change of the heading ``heading_change_deg`` (net) and ``heading_change_abs_deg``
+        (of the magnitudes), and ``position_change_m``, the summed horizontal moves of the
+        position.
         """
         out: dict[str, dict[str, Any]] = {}
         for code, name in enumerate(TYPE_NAMES):
@@ -460,11 +462,14 @@ class InnovationLog:
             if not k.any():
                 continue
             yaw = np.degrees(self.change[k, es.PSI + 2])
+            white = lag1_correlation(self.lag1_sums(name))
             out[name] = {
                 "count": int(k.sum()),
                 "rejected": int(np.sum(self.nis[k] < 0)),
                 "dim": int(np.sum(np.isfinite(self.y[np.flatnonzero(k)[0]]))),
                 "mean_nis": float(np.mean(np.abs(self.nis[k]))),
+                "lag1_correlation": white["correlation"],
+                "lag1_bound": white["bound"],
                 "heading_change_deg": float(yaw.sum()),
                 "heading_change_abs_deg": float(np.abs(yaw).sum()),
                 "position_change_m": float(np.hypot(*self.change[k, 0:2].T).sum()),

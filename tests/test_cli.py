@@ -128,6 +128,15 @@ def test_nav_on_the_trial_log_estimates_what_the_trial_estimated(tmp_path):
         mine = [r for r in rows if r["type"] == name]
         assert u["count"] == ub[name]["count"] == len(mine) > 100
         assert u["mean_nis"] == pytest.approx(np.mean([float(r["nis"]) for r in mine]), rel=1e-5)
+        # whiteness: the lag-1 correlation of y / sigma over neighbouring updates, from the CSV
+        tt = np.array([float(r["t_s"]) for r in mine])
+        z = np.array([[float(r[f"y{i}"]) / float(r[f"sigma{i}"]) for i in (1, 2, 3)] for r in mine])
+        pair = np.isclose(np.diff(tt), np.median(np.diff(tt)), rtol=0.25, atol=0)
+        a, b = z[:-1][pair], z[1:][pair]
+        rho = np.sum(a * b) / np.sqrt(np.sum(a * a) * np.sum(b * b))
+        assert u["lag1_correlation"] == pytest.approx(rho, abs=1e-4)
+        assert u["lag1_correlation"] == pytest.approx(ub[name]["lag1_correlation"], abs=1e-4)
+        assert u["lag1_bound"] == pytest.approx(1.96 / np.sqrt(a.size), rel=1e-3)
         moves = [np.hypot(float(r["d_north_m"]), float(r["d_east_m"])) for r in mine]
         assert u["position_change_m"] == pytest.approx(sum(moves), rel=1e-4) and sum(moves) > 0
         # at a standstill the yaw gain is masked: the stops never turn the heading
