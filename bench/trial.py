@@ -328,8 +328,8 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # 2.5-3.2 ms on seeds 1-10, median 2.9 ms).
         "aid_config": AidConfig(
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
-            zupt_sigma_m_s=0.00035,
-            zupt_interval_s=0.2,
+            zupt_sigma_m_s=0.0004,
+            zupt_interval_s=0.4,
             rest_noise_window_s=1.0,
             nhc_sigma_m_s=(0.007, 0.0055),
             nhc_sigma_per_speed=(0.0, 0.006),
