@@ -308,8 +308,10 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # The IMU channels are advanced by their delays in the pipeline (NavOptions).
         # ZUPT: where the detector fires the car stands to 0.1 mm/s rms (at the 20 Hz
         # stamps, seeds 1-3); every 4th sample (0.2 s), with the accelerometer noise at rest
-        # from the samples (1 s windows), a sigma of 0.35 mm/s gives a ZUPT NIS of 2.85 of
-        # 3 (triangle-3-stops, 30 seeds; 0.25 mm/s: 3.2).
+        # from the samples (1 s windows), a sigma of 0.35 mm/s gave a ZUPT NIS of 2.85 of
+        # 3 (triangle-3-stops, 30 seeds; 0.25 mm/s: 3.2), but its innovations were
+        # correlated (lag 1: +0.176, white within 0.016): the standing INS drifts smoothly.
+        # Every 8th (0.4 s) at 0.4 mm/s they are white (+0.013 within 0.023), NIS 2.98.
         # NHC: applied every 0.4 s, longer than the rear contact's bounce (0.021 m/s rms,
         # correlated over 0.15 s) and slip residual are correlated, so each update is
         # nearly independent. Vertical: the bounce grows with

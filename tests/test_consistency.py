@@ -13,9 +13,9 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 3.12 / 2.71 / 2.85 (position, velocity, attitude; 3 expected), 92 / 62 / 100 % of
-the epochs in band; NIS means ZUPT 2.85 (3), ZARU 2.86 (3), NHC 1.22 (2), odometer 1.01 (1),
-87 / 95 / 38 / 87 % in band (this module's 99 % band: velocity NEES 73 %, NIS ZUPT 96, NHC
+NEES means 3.08 / 2.78 / 2.77 (position, velocity, attitude; 3 expected), 94 / 65 / 100 % of
+the epochs in band; NIS means ZUPT 2.98 (3), ZARU 2.86 (3), NHC 1.22 (2), odometer 1.01 (1),
+84 / 95 / 38 / 87 % in band (this module's 99 % band: velocity NEES 75 %, NIS ZUPT 93, NHC
 52, odometer 92 %). On the ``paper-matched`` profile (the paper's error model exactly as
 the filter assumes it, no sensor chain) the same lines failed before the ZUPT below
 (velocity 53 %; NIS ZUPT 0, NHC 76, odometer 88 % in band): what fails them is the aids'
@@ -27,7 +27,8 @@ point samples carries only 0.63 of a white sample's variance into one step (meas
 horizontal innovations 0.5 of their variance); and an A/D that holds one code at rest has
 no noise there at all (the paper's x accelerometer on seeds 1, 6, 8). Applied every 4th
 sample, with the accelerometer noise at rest from the samples themselves and a sigma of
-0.35 mm/s (``bench.trial.aiding_data``), its NIS is 2.85.
+0.35 mm/s, its NIS was 2.85, but its innovations were correlated (lag 1 +0.18); every 8th
+sample (0.4 s) at 0.4 mm/s (``bench.trial.aiding_data``) they are white and the NIS 2.98.
 What is left: the additive velocity error carries the second order v psi^2/2 of the
 heading error late in the run (velocity NEES 5-8 over the last lap; 3-4 since the NHC and
 the odometer take its mean out, ``ins.measurements.body_velocity_second_order``, while its
@@ -44,7 +45,8 @@ the paper's ``H = [0 I 0]``, 1.831, 1.917 and 1.499 m: zupt and zupt+nhc did not
 seeds 31-60 as well (2.270 > 1.915 > 1.139 m) and seeds 1-10 (2.745 > 1.405 > 0.772 m).
 With the spaced, truthful ZUPT above: 2.193 > 1.284 > 1.222 m (seeds 1-30), 2.314 > 1.843 >
 1.115 m (31-60), 2.778 > 1.186 > 0.815 m (1-10); with the second order's mean, 2.193 > 1.283
-> 1.220 m (1-30) and 2.778 > 1.198 > 0.854 m (1-10).
+> 1.220 m (1-30) and 2.778 > 1.198 > 0.854 m (1-10); with the ZUPT every 0.4 s at 0.4 mm/s,
+2.309 > 1.395 > 1.133 m (1-30) and 2.721 > 1.447 > 0.876 m (1-10).
 The seeds' final errors spread far more than the steps between the medians (before it, the
 zupt+nhc less zupt difference had sd 1.6 m over 200 seeds), so the medians of 10 or 30
 seeds are a weak ranking: the report's 200 seeds and paired differences are the stronger
