@@ -261,6 +261,14 @@ def _every(config: AidConfig, key: str, dt: float) -> int:
     return max(1, int(round(_seconds(config, key) / dt)))
 
 
+def _spaced_within_runs(still: ArrayLike, every: int) -> NDArray[np.bool_]:
+    """Mask of the every-th, 2 every-th, ... sample of each True run of ``still`` (n,)."""
+    flag = np.zeros(np.size(still), dtype=bool)
+    for a, b in runs(still):
+        flag[a + every - 1 : b : every] = True
+    return flag
+
+
 def rest_accel_noise(accel: ArrayLike, dt: float, window_s: float, model: ImuErrorModel) -> Array:
     """Accelerometer white-noise density^2 (n, 3), (m/s^2)^2/Hz, from the samples themselves.
 
@@ -324,9 +332,7 @@ def build_schedule(
         s.rest_change[0] = not still[0]
         s.rest_var = rest_var
     if names & {"paper", "zupt"}:
-        every = _every(config, "zupt_interval_s", dt)
-        for a, b in runs(still):  # the every-th, 2 every-th, ... sample of each standstill
-            s.vel_flag[a + every - 1 : b : every] = True
+        s.vel_flag[:] = _spaced_within_runs(still, _every(config, "zupt_interval_s", dt))
         s.vel_sigma[:] = config.zupt_sigma_m_s
         window_s = _seconds(config, "rest_noise_window_s")
         if window_s > 0.0:
@@ -336,9 +342,7 @@ def build_schedule(
         # paper: the paper's H = [0 I 0].
         s.zupt_oc[:] = 1.0 if "zupt" in names else 0.0
     if "zupt" in names:
-        every = _every(config, "zaru_interval_s", dt)
-        for a, b in runs(still):  # as the ZUPT's: the every-th sample of each standstill
-            s.zaru_flag[a + every - 1 : b : every] = True
+        s.zaru_flag[:] = _spaced_within_runs(still, _every(config, "zaru_interval_s", dt))
         s.zaru_sigma = np.hypot(s.gyro_sigma, config.zaru_extra_rad_s)
     if "nhc" in names:
         every = _every(config, "nhc_interval_s", dt)
