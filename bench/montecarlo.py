@@ -198,11 +198,11 @@ def run_seed(args: tuple[Any, int, Sequence[str], bool]) -> dict[str, Any]:
             series = nees_series(bench, run, stride=2)
             entry["nees"] = {k: v.tolist() for k, v in series.items()}
             inn = run.extras["result"].innovations
-            entry["nis"] = {
-                name: {"t": inn.of(name).t.tolist(), "nis": inn.of(name).nis.tolist(),
-                       "dim": u["dim"], "lag1": list(inn.lag1_sums(name))}
-                for name, u in inn.summary().items()
-            }  # fmt: skip
+            entry["nis"] = {}
+            for name, u in inn.summary().items():
+                sel = inn.of(name)
+                entry["nis"][name] = {"t": sel.t.tolist(), "nis": sel.nis.tolist(),
+                                      "dim": u["dim"], "lag1": list(inn.lag1_sums(name))}
         out["aids"][aids] = entry
     return out
 
