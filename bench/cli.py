@@ -89,7 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("nav", help="run the INS on an IMU log (imu.csv or NPZ)")
     p.add_argument("imu", help="IMU log: imu.csv (with imu.json beside it) or .npz")
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--truth", default=None, help="truth.csv to score against (writes metrics.json)")
+    p.add_argument(
+        "--truth", default=None, help="truth.csv to score against (adds the scores to metrics.json)"
+    )
     p.add_argument("--init-lat-deg", "--init-lat", dest="init_lat_deg", type=float, default=None)
     p.add_argument("--init-lon-deg", "--init-lon", dest="init_lon_deg", type=float, default=None)
     p.add_argument("--init-alt-m", "--init-alt", dest="init_alt_m", type=float, default=None)

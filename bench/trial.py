@@ -506,13 +506,16 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     ins_io.write_nav_csv(out / "nav.csv", run.solution, origin)
     paths: dict[str, str] = {}
     _write_filter_outputs(out, run, paths)
+    # Without truth, metrics.json holds what the run says of itself: the alignment, the
+    # calibration, the filter's own 2drms and each aid's NIS and whiteness, the only checks
+    # of consistency a real log allows. --truth adds the scores.
     metrics: dict[str, Any] = run.summary()
     truth = None if args.truth is None else ins_io.read_trajectory_csv(args.truth)
     if truth is not None:
         metrics = {**scoring.score(truth, run.solution, t_start=run.t_start), **metrics}
-        metrics.update({k: v for k, v in run.extras.items() if k.endswith("_m")})
-        metrics.update(_filter_metrics(run.extras))
-        write_json(out / "metrics.json", metrics)
+    metrics.update({k: v for k, v in run.extras.items() if k.endswith("_m")})
+    metrics.update(_filter_metrics(run.extras))
+    write_json(out / "metrics.json", metrics)
     if "result" in run.extras:
         ref = (None, None) if truth is None else (truth.t, truth.rpy[:, 2])
         write_updates_figure(out / "updates.png", run, *ref)

@@ -142,6 +142,17 @@ def test_nav_on_the_trial_log_estimates_what_the_trial_estimated(tmp_path):
         # at a standstill the yaw gain is masked: the stops never turn the heading
         assert u["heading_change_abs_deg"] == 0.0
         assert all(float(r["d_rot_d_deg"]) == 0.0 for r in mine)
+    # Without --truth, a real log's case: metrics.json holds what the filter says of itself
+    # (the same updates, NIS and whiteness, its own 2drms), and no score.
+    alone = tmp_path / "alone"
+    assert main([*nav[:-1], str(alone), *_trial_init(trial_dir)]) == 0
+    m = json.loads((alone / "metrics.json").read_text())
+    assert m["updates"] == ub
+    assert m["predicted_twodrms_m"] > 0
+    assert m["estimated_scale_factors"] == json.loads(
+        (tmp_path / "nav" / "metrics.json").read_text()
+    )["estimated_scale_factors"]
+    assert not {"twodrms_m", "final_error_m", "drift_pct"} & set(m)
 
 
 def test_nav_without_heading_gyrocompasses_and_reports_it_unusable(static_trial, tmp_path):
