@@ -261,6 +261,41 @@ def band_fraction(values: np.ndarray, dof: int, runs: int, p: float = 0.95) -> f
     return float(np.mean((v >= lo) & (v <= hi)))
 
 
+def nis_epochs(
+    per: Sequence[dict[str, Any]], per_spacing: int = 4
+) -> tuple[np.ndarray, np.ndarray]:
+    """Run-averaged NIS of one measurement type at common epochs: times (e,) s, NIS (e,).
+
+    ``per``: one entry per run, ``{"t": [...], "nis": [...]}`` (a rejected update's NIS is
+    stored negative; its size counts). The epochs lie on a grid ``per_spacing`` to the
+    type's update spacing (the median gap between consecutive updates, pooled over the
+    runs), from the first update to one spacing after the last. At each, every run
+    contributes its latest update if that is less than one spacing old; an epoch where
+    some run has none (it has not stopped yet, say) is left out. So an average is over the
+    runs at the same time, as the NEES is. The k-th update of each run instead would pair
+    the first update of one run's stop with the last of another's wherever their counts
+    differ, and a trend within the stops would average away.
+    """
+    ts = [np.asarray(x["t"], float) for x in per]
+    if not ts or any(t.size == 0 for t in ts):
+        return np.zeros(0), np.zeros(0)
+    gaps = np.concatenate([np.diff(t) for t in ts])
+    gaps = gaps[gaps > 0]
+    width = float(np.median(gaps)) if gaps.size else 1.0
+    t0, t1 = min(float(t[0]) for t in ts), max(float(t[-1]) for t in ts)
+    step = width / per_spacing
+    grid = t0 + np.arange(int(np.ceil((t1 - t0 + width) / step - 1e-6))) * step
+    vals = np.empty((len(ts), grid.size))
+    ok = np.ones(grid.size, bool)
+    tol = 1e-6 * width  # stamps on the grid count as at it
+    for i, (t, x) in enumerate(zip(ts, per, strict=True)):
+        j = np.searchsorted(t, grid + tol, side="right") - 1
+        jc = np.maximum(j, 0)
+        ok &= (j >= 0) & (grid - t[jc] < width - tol)
+        vals[i] = np.abs(np.asarray(x["nis"], float))[jc]
+    return grid[ok], vals[:, ok].mean(axis=0)
+
+
 #: names of :func:`speed_regimes`' epoch classes
 REGIMES = ("moving", "rest", "between")
 
@@ -411,11 +446,13 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
             for name in results[0]["aids"][aids]["nis"]:
                 nis_runs = [r["aids"][aids]["nis"] for r in results]
                 per = [x[name] for x in nis_runs if name in x]
-                m = min(len(x["nis"]) for x in per)
-                vals = np.mean([np.abs(x["nis"][:m]) for x in per], axis=0)
+                _, vals = nis_epochs(per)
                 dim = per[0]["dim"]
-                cons[f"nis_{name}"] = {"mean": float(np.mean(vals)), "dim": dim,
-                                       "band_fraction": band_fraction(vals, dim, len(per), p)}
+                cons[f"nis_{name}"] = {
+                    "mean": float(np.mean(vals)) if vals.size else None, "dim": dim,
+                    "epochs": int(vals.size),
+                    "band_fraction": band_fraction(vals, dim, len(per), p) if vals.size else None,
+                }  # fmt: skip
                 if all("lag1" in x for x in per):  # whiteness, pooled over the seeds
                     cons[f"nis_{name}"]["lag1"] = lag1_correlation([x["lag1"] for x in per], p)
             summ["consistency"] = cons

@@ -23,7 +23,7 @@ def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str)
     from matplotlib.figure import Figure
     from matplotlib.ticker import FuncFormatter, NullFormatter
 
-    from bench.montecarlo import speed_regimes
+    from bench.montecarlo import nis_epochs, speed_regimes
     from ins import detect
     from ins.atomic import atomic_write
 
@@ -48,10 +48,9 @@ def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str)
         ax.set_ylabel(f"NEES, {block}")
     for ax, name in zip(axes[3:], nis_names, strict=True):
         per = [r["nis"][name] for r in runs if name in r.get("nis", {})]
-        m = min(len(x["nis"]) for x in per)
-        avg = np.mean([np.abs(x["nis"][:m]) for x in per], axis=0)
+        t_ep, avg = nis_epochs(per)
         lo, hi = _band(per[0]["dim"], len(per))
-        ax.semilogy(np.asarray(per[0]["t"][:m]), avg, ".", ms=2)
+        ax.semilogy(t_ep, avg, ".", ms=2)
         ax.axhspan(lo, hi, color="tab:green", alpha=0.2)
         ax.set_ylabel(f"NIS, {name}")
     plain = FuncFormatter(lambda v, _: f"{v:g}")

@@ -14,9 +14,14 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
 NEES means 3.08 / 2.78 / 2.77 (position, velocity, attitude; 3 expected), 94 / 65 / 100 % of
-the epochs in band; NIS means ZUPT 2.98 (3), ZARU 2.86 (3), NHC 1.22 (2), odometer 1.01 (1),
-84 / 95 / 38 / 87 % in band (this module's 99 % band: velocity NEES 75 %, NIS ZUPT 93, NHC
-52, odometer 92 %). On the ``paper-matched`` profile (the paper's error model exactly as
+the epochs in band; NIS means ZUPT 2.99 (3), ZARU 2.86 (3), NHC 1.22 (2), odometer 1.02 (1),
+73 / 95 / 34 / 87 % in band (this module's 99 % band: velocity NEES 75 %, NIS ZUPT 86, NHC
+53, odometer 92 %). A NIS epoch is a time at which every seed has a fresh update of the
+type (``bench.montecarlo.nis_epochs``). Paired by their index instead, the k-th ZUPT of one
+seed met the k-th of another in a different stop, and the ZUPT read 84 % (99 %: 93 %):
+within each stop its NIS rises from 1.9 at the first ZUPT to 3.9 at the seventh (the
+vertical innovations, 2 mm/s over 0.4 s, stay while their predicted sigma falls from 1.8
+to 1.3 mm/s), which that pairing averaged away. On the ``paper-matched`` profile (the paper's error model exactly as
 the filter assumes it, no sensor chain) the same lines failed before the ZUPT below
 (velocity 53 %; NIS ZUPT 0, NHC 76, odometer 88 % in band): what fails them is the aids'
 models, not the chain.
@@ -106,7 +111,7 @@ def test_nees_of_each_block_lies_in_the_chi_square_band(monte_carlo, block):
 @pytest.mark.parametrize(
     "name",
     [
-        "nis_velocity",
+        pytest.param("nis_velocity", marks=NOT_YET),
         "nis_zaru",
         pytest.param("nis_nhc", marks=NOT_YET),
         "nis_odometer",

@@ -219,3 +219,37 @@ def test_the_consistency_figure_is_written_with_or_without_the_speed(tmp_path, w
         results.append({"seed": seed, "aids": {"zupt+nhc": {"nees": nees, "nis": nis}}})
     out = plot_consistency(tmp_path / "c.png", results, "zupt+nhc")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_nis_epochs_average_the_runs_at_the_same_time_not_the_kth_update():
+    """Two runs update every 0.4 s; run b once more early on (its stop was detected
+    sooner). By index its k-th update would pair with run a's (k-1)-th from then on; by
+    time every epoch pairs the same stamps. Where one run has no update less than one
+    spacing old there is no epoch, and a rejected update (stored negative) counts by its
+    size."""
+    from bench.montecarlo import nis_epochs
+
+    ta = np.array([10.0, 10.4, 10.8, 11.2, 20.0, 20.4])
+    tb = np.r_[9.6, ta]
+    a = {"t": ta.tolist(), "nis": (ta * 10).tolist()}
+    b = {"t": tb.tolist(), "nis": (-tb * 10).tolist()}
+    t, nis = nis_epochs([a, b], per_spacing=4)
+    # epochs every 0.1 s from 10.0 to 11.5 and from 20.0 to 20.7: each holds the latest
+    # update of both runs, the same one
+    want = np.r_[np.arange(10.0, 11.55, 0.1), np.arange(20.0, 20.75, 0.1)]
+    np.testing.assert_allclose(t, want, atol=1e-9)
+    held = ta[np.searchsorted(ta, want + 1e-9, side="right") - 1]
+    np.testing.assert_allclose(nis, held * 10)
+    # index alignment would have paired 100 with 96, 104 with 100, ...
+    assert not np.allclose(np.abs(b["nis"][: ta.size]), a["nis"])
+
+
+def test_nis_epochs_leave_out_times_a_run_did_not_update():
+    from bench.montecarlo import nis_epochs
+
+    a = {"t": [0.0, 1.0, 2.0, 3.0], "nis": [1.0, 2.0, 3.0, 4.0]}
+    b = {"t": [0.0, 1.0, 3.0], "nis": [1.0, 2.0, 4.0]}  # b skipped the update at 2 s
+    t, nis = nis_epochs([a, b], per_spacing=1)
+    np.testing.assert_allclose(t, [0.0, 1.0, 3.0])
+    np.testing.assert_allclose(nis, [1.0, 2.0, 4.0])
+    assert nis_epochs([a, {"t": [], "nis": []}])[0].size == 0
