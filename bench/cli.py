@@ -283,7 +283,7 @@ def _cmd_mc(args: argparse.Namespace) -> int:
     from bench import montecarlo
     from bench.progress import Progress
     from ins.aids import parse_aids
-    from ins.atomic import write_json, write_text
+    from ins.atomic import check_writable, write_json, write_text
 
     if args.seeds < 1:
         raise UsageError(f"--seeds = {args.seeds}: expected an integer >= 1")
@@ -298,6 +298,7 @@ def _cmd_mc(args: argparse.Namespace) -> int:
         parse_aids(a)
     scenario = _scenario(args)
     out = Path(args.out)
+    check_writable(out / "summary.json", out / "summary.md", out / "trials" / "seed-0001.json")
     seeds = list(range(args.seed, args.seed + args.seeds))
     results = montecarlo.run_mc(
         scenario,
@@ -350,7 +351,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ConfigError, UsageError, ValueError, FileNotFoundError) as exc:
+    # bad input, and an output path that cannot be written (a directory in a file's place)
+    except (ConfigError, UsageError, ValueError, FileNotFoundError, IsADirectoryError,
+            NotADirectoryError, PermissionError) as exc:  # fmt: skip
         sys.stderr.write(f"insbench {args.command}: error: {exc}\n")
         return EXIT_USAGE
     except BenchFailure as exc:

@@ -181,8 +181,10 @@ def make_report(
     with the paired differences (a 10-seed median cannot resolve it: see the section).
     """
     from bench.versions import versions
+    from ins.atomic import check_writable
 
     out = Path(out)
+    check_writable(out / "report.md", out / "report.json")
     work = out / "mc"
     ver = versions()
     data: dict[str, Any] = {"seeds": seeds, "versions": ver}

@@ -32,6 +32,24 @@ def atomic_write(path: str | Path, write: Callable[[IO[Any]], object], mode: str
     return path
 
 
+def check_writable(*paths: str | Path) -> None:
+    """Raise ValueError, naming the path, if any of ``paths`` cannot become a file.
+
+    For long runs, before the work: a directory where the file should go, or a file where
+    its directory should be, would otherwise fail only at the end.
+    """
+    for path in map(Path, paths):
+        if path.is_dir():
+            raise ValueError(f"{path}: is a directory; expected a file path (remove it)")
+        for parent in path.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise ValueError(f"{parent}: is a file; expected a directory for {path}")
+                if not os.access(parent, os.W_OK):
+                    raise ValueError(f"{parent}: not writable; cannot create {path}")
+                break
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

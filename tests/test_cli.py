@@ -209,6 +209,34 @@ def test_bad_input_gets_one_line_and_exit_2(args, needle, capsys):
     assert len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("command", ["report", "mc"])
+def test_an_output_that_cannot_be_written_fails_before_the_work(tmp_path, capsys, command):
+    """A directory where report.md (summary.json) should go: one line and exit 2 at once,
+    not a traceback after the whole Monte Carlo (a stop lost an 18-minute report so)."""
+    name = {"report": "report.md", "mc": "summary.json"}[command]
+    (tmp_path / name).mkdir()
+    assert main([command, "--seeds", "1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert name in err and "is a directory" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "mc").exists() and not (tmp_path / "trials").exists()
+    (tmp_path / name).rmdir()
+    (tmp_path / "trials").write_text("")  # a file where a directory should be
+    if command == "mc":
+        assert main([command, "--seeds", "1", "--out", str(tmp_path)]) == 2
+        assert "is a file" in capsys.readouterr().err
+
+
+def test_check_writable_accepts_new_paths_and_names_the_bad_one(tmp_path):
+    from ins.atomic import check_writable
+
+    check_writable(tmp_path / "a" / "b" / "new.json", tmp_path / "x.md")  # creatable: fine
+    (tmp_path / "f").write_text("")
+    with pytest.raises(ValueError, match="f: is a file"):
+        check_writable(tmp_path / "f" / "out.json")
+    with pytest.raises(ValueError, match="is a directory"):
+        check_writable(tmp_path)
+
+
 def test_malformed_toml_is_one_line_without_traceback(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "bad"\n[drive\nlaps = 3\n')
