@@ -37,8 +37,9 @@ def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str)
     regimes = speed_regimes([r["nees"] for r in runs], n)
     if regimes is not None:
         for j, (a, b) in enumerate(detect.runs(regimes["rest"])):
+            end = t[min(b, n - 1)]  # to the next epoch: a one-epoch rest has a width too
             for ax in axes:
-                ax.axvspan(t[a], t[b - 1], color="0.85", lw=0, label="at rest" if j == 0 else None)
+                ax.axvspan(t[a], end, color="0.85", lw=0, label="at rest" if j == 0 else None)
     blocks = ("position", "velocity", "attitude")
     for i, (ax, block) in enumerate(zip(axes[:3], blocks, strict=True)):
         avg = np.mean([r["nees"][block][:n] for r in runs], axis=0)

@@ -21,10 +21,10 @@ type (``bench.montecarlo.nis_epochs``). Paired by their index instead, the k-th 
 seed met the k-th of another in a different stop, and the ZUPT read 84 % (99 %: 93 %):
 within each stop its NIS rises from 1.9 at the first ZUPT to 3.9 at the seventh (the
 vertical innovations, 2 mm/s over 0.4 s, stay while their predicted sigma falls from 1.8
-to 1.3 mm/s), which that pairing averaged away. On the ``paper-matched`` profile (the paper's error model exactly as
-the filter assumes it, no sensor chain) the same lines failed before the ZUPT below
-(velocity 53 %; NIS ZUPT 0, NHC 76, odometer 88 % in band): what fails them is the aids'
-models, not the chain.
+to 1.3 mm/s), which that pairing averaged away. On the ``paper-matched`` profile (the
+paper's error model exactly as the filter assumes it, no sensor chain) the same lines
+failed before the ZUPT below (velocity 53 %; NIS ZUPT 0, NHC 76, odometer 88 % in band):
+what fails them is the aids' models, not the chain.
 The ZUPT: where the detector fires the car stands to 0.1 mm/s rms, and the old sigma (1.5
 mm/s) gave a NIS of 0.39. A truthful sigma alone does not mend it: applied at every sample
 the ZUPT then tests one step of the velocity integration, and the three-sample rule of the
