@@ -63,8 +63,8 @@ def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
         "of those at rest and of those between (starting and stopping), as in the axes below;",
         "of the NIS also the lag-1 correlation of the normalised innovations, pooled over the",
         f"seeds, and its {100 * p:g} % limit for white ones (ins.aids.lag1_correlation). A NIS",
-        "epoch is a time at which every seed updated (bins of the type's update spacing,",
-        "bench.montecarlo.nis_epochs), so each average is over the seeds at the same time.",
+        "epoch is a time at which every seed has a fresh update of the type",
+        "(bench.montecarlo.nis_epochs), so each average is over the seeds at the same time.",
         "",
         "| quantity | mean (expected: dof) | epochs inside the band | moving | at rest | between "
         "| lag-1 correlation (white: within) |",
