@@ -298,8 +298,8 @@ def _cmd_mc(args: argparse.Namespace) -> int:
         parse_aids(a)
     scenario = _scenario(args)
     out = Path(args.out)
-    check_writable(out / "summary.json", out / "summary.md", out / "trials" / "seed-0001.json")
     seeds = list(range(args.seed, args.seed + args.seeds))
+    check_writable(out / "summary.json", out / "summary.md", montecarlo.seed_file(out, seeds[0]))
     results = montecarlo.run_mc(
         scenario,
         seeds,

@@ -207,6 +207,11 @@ def run_seed(args: tuple[Any, int, Sequence[str], bool]) -> dict[str, Any]:
     return out
 
 
+def seed_file(out: str | Path, seed: int) -> Path:
+    """Where :func:`run_mc` keeps one seed's result under ``out``: ``trials/seed-NNNN.json``."""
+    return Path(out) / "trials" / f"seed-{seed:04d}.json"
+
+
 def run_mc(
     scenario: Any,
     seeds: Sequence[int],
@@ -222,10 +227,9 @@ def run_mc(
     todo = list(seeds)
     stamp = fingerprint(scenario)
     if out is not None:
-        tdir = Path(out) / "trials"
-        tdir.mkdir(parents=True, exist_ok=True)
+        (Path(out) / "trials").mkdir(parents=True, exist_ok=True)
         for s in list(todo):
-            f = tdir / f"seed-{s:04d}.json"
+            f = seed_file(out, s)
             if f.is_file():
                 r = json.loads(f.read_text())
                 has_nees = all("nees" in r["aids"][a] for a in aid_sets if a != "none")
@@ -245,7 +249,7 @@ def run_mc(
             r["fingerprint"] = stamp
             done[r["seed"]] = r
             if out is not None:
-                write_json(Path(out) / "trials" / f"seed-{r['seed']:04d}.json", r)
+                write_json(seed_file(out, r["seed"]), r)
             if progress:
                 progress(len(done) / total)
     finally:
@@ -443,8 +447,8 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
                     cons[block][f"band_fraction_{name}"] = (
                         band_fraction(avg[m], 3, len(results), p) if m.any() else None
                     )
-            for name in results[0]["aids"][aids]["nis"]:
-                nis_runs = [r["aids"][aids]["nis"] for r in results]
+            nis_runs = [r["aids"][aids]["nis"] for r in results]
+            for name in nis_runs[0]:
                 per = [x[name] for x in nis_runs if name in x]
                 _, vals = nis_epochs(per)
                 dim = per[0]["dim"]
