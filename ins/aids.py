@@ -167,6 +167,12 @@ class AidConfig:
     #: longitudinal slip of the driven wheels per forward acceleration, s: the odometer
     #: reads ``v_x + odo_slip_s * a_x`` (the bench car: 0.0029 s; 0 = off)
     odo_slip_s: float = 0.0
+    #: a zero odometer reading is left out where it is the middle of this many zero
+    #: readings in a row (odd; 1: every zero reading; 0: none left out). A wheel that
+    #: crosses no tick boundary for that long creeps or stands: the reading's error is that
+    #: creep (mostly zero), not the tick quantisation its sigma describes (NIS 0.01-0.1 at
+    #: the stops' edges, where the detector's centred window still sees the motion).
+    odo_zero_run: int = 3
     #: group delay of the IMU samples behind the aiding sensors, s (an anti-alias filter:
     #: the paper's 2nd-order 5 Hz Butterworth delays by sqrt(2)/(2 pi 5 Hz) = 45 ms); the
     #: odometer and GNSS measurements are applied this much later to meet the INS.
@@ -269,6 +275,25 @@ def _spaced_within_runs(still: ArrayLike, every: int) -> NDArray[np.bool_]:
     return flag
 
 
+def zero_runs(speed: ArrayLike, run: int) -> NDArray[np.bool_]:
+    """Mask (m,) of the zero readings of ``speed`` (m,) amid ``run`` zero readings in a row.
+
+    A reading is marked when it and the ``run // 2`` readings on each side are all zero
+    (:attr:`AidConfig.odo_zero_run`; ``run`` odd, 0 marks none); the sequence's ends count
+    as zero readings beyond it, so a run that meets an end is marked too.
+    """
+    if isinstance(run, bool) or not isinstance(run, (int, np.integer)) or run < 0 or (
+        run and run % 2 == 0
+    ):
+        raise ValueError(f"odo_zero_run = {run!r}: expected 0 or an odd whole number >= 1")
+    z = np.asarray(speed, float).reshape(-1) == 0.0
+    if run == 0 or z.size == 0:
+        return np.zeros(z.size, bool)
+    h = run // 2
+    pad = np.pad(z, h, constant_values=True)
+    return np.convolve(pad, np.ones(run, int), mode="valid") == run
+
+
 def rest_accel_noise(accel: ArrayLike, dt: float, window_s: float, model: ImuErrorModel) -> Array:
     """Accelerometer white-noise density^2 (n, 3), (m/s^2)^2/Hz, from the samples themselves.
 
@@ -362,11 +387,14 @@ def build_schedule(
             raise ValueError(f"aids: '{name}' needs {name} measurements, none were given")
     if "odo" in names and odometer is not None:
         kept, j = sample_index(t, np.asarray(odometer.t, float) + config.imu_delay_s, tol)
-        s.odo_flag[j] = True
-        s.odo_z[j] = np.asarray(odometer.speed, float).reshape(-1)[kept]
+        speed = np.asarray(odometer.speed, float).reshape(-1)
+        creep = zero_runs(speed, config.odo_zero_run)
+        s.odo_flag[j] = ~creep[kept]
+        s.odo_z[j] = speed[kept]
         # A zero reading at a standstill is left to the ZUPT, which measures the whole
         # velocity: a wheel that does not turn has no tick-quantisation error, so its
-        # sigma would be far too large (NIS 0.05 of 1 at the stops).
+        # sigma would be far too large (NIS 0.05 of 1 at the stops). So is one amid zero
+        # readings off a standstill (AidConfig.odo_zero_run).
         s.odo_flag = s.odo_flag & ~(still & (s.odo_z == 0.0))
         s.odo_sigma[j] = np.broadcast_to(np.asarray(odometer.sigma, float), kept.shape)[kept]
         s.odo_lever = np.asarray(odometer.lever_b, float)

@@ -463,11 +463,23 @@ def test_schedule_wiring(drive):
     assert s.zupt_oc[0] == 0.0  # the paper's H = [0 I 0]; zupt's is constrained (below)
     assert np.array_equal(np.flatnonzero(s.odo_flag), np.arange(0, n, 2))
     assert np.array_equal(s.odo_z[::2], np.arange(n // 2) + 1.0)
-    # A zero reading at a standstill is left to the ZUPT; a zero reading on the move is not.
+    # A zero reading at a standstill is left to the ZUPT; a zero reading on the move is not,
+    # unless it lies amid zero readings (odo_zero_run, default 3: it and both neighbours).
     zero = aids.OdometerData(t=t + 0.01, speed=np.zeros(n), sigma=0.1)
-    s0, _ = aids.build_schedule("zupt+odo", t, gyro, accel, MODEL, standstill=still, odometer=zero)
+    keep = aids.AidConfig(odo_zero_run=0)
+    s0, _ = aids.build_schedule(
+        "zupt+odo", t, gyro, accel, MODEL, standstill=still, odometer=zero, config=keep
+    )
     assert still.any() and np.array_equal(s0.odo_flag, ~still)
     assert s0.zupt_oc[0] == 1.0
+    s0, _ = aids.build_schedule("zupt+odo", t, gyro, accel, MODEL, standstill=still, odometer=zero)
+    assert not s0.odo_flag.any()
+    alone = np.ones(n)
+    alone[n // 2 :: 4] = 0.0  # isolated zero readings on the move are kept
+    alone[:3] = 0.0  # a run of three: the middle one goes, and the first (before the log)
+    odo0 = aids.OdometerData(t=t + 0.01, speed=alone, sigma=0.1)
+    s0, _ = aids.build_schedule("odo", t, gyro, accel, MODEL, odometer=odo0)
+    assert np.array_equal(np.flatnonzero(~s0.odo_flag), [0, 1])
     late = aids.AidConfig(imu_delay_s=DT)  # an IMU one sample behind: odometer applied later
     s2, _ = aids.build_schedule("odo", t, gyro, accel, MODEL, odometer=odo, config=late)
     assert np.array_equal(np.flatnonzero(s2.odo_flag), np.arange(1, n, 2))
@@ -1110,3 +1122,15 @@ def test_the_second_order_mean_centres_the_speed_along_a_misheaded_track(drive):
     assert np.all(along["off"] > 0.0)
     assert along["off"].mean() == pytest.approx(expected, rel=0.2)  # measured: 0.079
     assert abs(along["mean"].mean()) < 0.15 * expected, along["mean"].mean()  # 0.006
+
+
+def test_zero_runs_marks_zero_readings_amid_zero_readings():
+    z = [0.0, 0.0, 0.1, 0.0, 0.0, 0.0, -0.2, 0.0]
+    assert aids.zero_runs(z, 3).tolist() == [1, 0, 0, 0, 1, 0, 0, 0]
+    assert aids.zero_runs(z, 1).tolist() == [x == 0.0 for x in z]
+    assert not aids.zero_runs(z, 5).any()
+    assert aids.zero_runs([0, 0, 0, 0, 0, 1], 5).tolist() == [1, 1, 1, 0, 0, 0]
+    assert not aids.zero_runs(z, 0).any() and aids.zero_runs([], 3).shape == (0,)
+    for bad in (2, -1, 1.5, True):
+        with pytest.raises(ValueError, match=f"odo_zero_run = {bad!r}: expected 0 or an odd"):
+            aids.zero_runs(z, bad)
