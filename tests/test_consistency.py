@@ -13,10 +13,11 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 3.08 / 2.78 / 2.77 (position, velocity, attitude; 3 expected), 94 / 65 / 100 % of
-the epochs in band; NIS means ZUPT 2.99 (3), ZARU 2.86 (3), NHC 1.22 (2), odometer 1.02 (1),
-73 / 95 / 34 / 87 % in band (this module's 99 % band: velocity NEES 75 %, NIS ZUPT 86, NHC
-53, odometer 92 %). A NIS epoch is a time at which every seed has a fresh update of the
+NEES means 3.08 / 2.80 / 2.77 (position, velocity, attitude; 3 expected), 94 / 66 / 100 % of
+the epochs in band; NIS means ZUPT 3.04 (3), ZARU 2.86 (3), NHC 1.22 (2), odometer 1.08 (1),
+79 / 95 / 34 / 92 % in band (this module's 99 % band: velocity NEES 77 %, NIS ZUPT 92, NHC
+53, odometer 98 %). The odometer's zero readings amid zero readings are left out since
+``AidConfig.odo_zero_run``: with them, ZUPT 73 % and odometer 87 % (99 %: 86 and 92 %). A NIS epoch is a time at which every seed has a fresh update of the
 type (``bench.montecarlo.nis_epochs``). Paired by their index instead, the k-th ZUPT of one
 seed met the k-th of another in a different stop, and the ZUPT read 84 % (99 %: 93 %):
 within each stop its NIS rises from 1.9 at the first ZUPT to 3.9 at the seventh (the
@@ -51,7 +52,8 @@ seeds 31-60 as well (2.270 > 1.915 > 1.139 m) and seeds 1-10 (2.745 > 1.405 > 0.
 With the spaced, truthful ZUPT above: 2.193 > 1.284 > 1.222 m (seeds 1-30), 2.314 > 1.843 >
 1.115 m (31-60), 2.778 > 1.186 > 0.815 m (1-10); with the second order's mean, 2.193 > 1.283
 > 1.220 m (1-30) and 2.778 > 1.198 > 0.854 m (1-10); with the ZUPT every 0.4 s at 0.4 mm/s,
-2.309 > 1.395 > 1.133 m (1-30) and 2.721 > 1.447 > 0.876 m (1-10).
+2.309 > 1.395 > 1.133 m (1-30) and 2.721 > 1.447 > 0.876 m (1-10); with the odometer's
+zero runs left out, 2.309 > 1.395 > 1.134 m (1-30) and 2.721 > 1.447 > 0.887 m (1-10).
 The seeds' final errors spread far more than the steps between the medians (before it, the
 zupt+nhc less zupt difference had sd 1.6 m over 200 seeds), so the medians of 10 or 30
 seeds are a weak ranking: the report's 200 seeds and paired differences are the stronger
@@ -111,7 +113,7 @@ def test_nees_of_each_block_lies_in_the_chi_square_band(monte_carlo, block):
 @pytest.mark.parametrize(
     "name",
     [
-        pytest.param("nis_velocity", marks=NOT_YET),
+        "nis_velocity",
         "nis_zaru",
         pytest.param("nis_nhc", marks=NOT_YET),
         "nis_odometer",
