@@ -17,8 +17,9 @@ NEES means 3.08 / 2.80 / 2.77 (position, velocity, attitude; 3 expected), 94 / 6
 the epochs in band; NIS means ZUPT 3.04 (3), ZARU 2.86 (3), NHC 1.22 (2), odometer 1.08 (1),
 79 / 95 / 34 / 92 % in band (this module's 99 % band: velocity NEES 77 %, NIS ZUPT 92, NHC
 53, odometer 98 %). The odometer's zero readings amid zero readings are left out since
-``AidConfig.odo_zero_run``: with them, ZUPT 73 % and odometer 87 % (99 %: 86 and 92 %). A NIS epoch is a time at which every seed has a fresh update of the
-type (``bench.montecarlo.nis_epochs``). Paired by their index instead, the k-th ZUPT of one
+``AidConfig.odo_zero_run``: with them, ZUPT 73 % and odometer 87 % (99 %: 86 and 92 %).
+A NIS epoch is a time at which every seed has a fresh update of the type
+(``bench.montecarlo.nis_epochs``). Paired by their index instead, the k-th ZUPT of one
 seed met the k-th of another in a different stop, and the ZUPT read 84 % (99 %: 93 %):
 within each stop its NIS rises from 1.9 at the first ZUPT to 3.9 at the seventh (the
 vertical innovations, 2 mm/s over 0.4 s, stay while their predicted sigma falls from 1.8
