@@ -323,11 +323,11 @@ def speed_regimes(nees: list[dict[str, Any]], n: int) -> dict[str, np.ndarray] |
 def axis_summary(nees: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
     """Per axis (:data:`AXIS_SERIES`) over the runs' ``nees`` series: where the error lies.
 
-    For each axis the mean of the run-averaged ``e^2 / P`` over all epochs, over the
-    moving ones (true speed from :data:`MOVING_SPEED_M_S` on every run) and over those at
-    rest (below :data:`REST_SPEED_M_S` on every run), each 1 for a consistent filter, and
-    the share of epochs inside the two-sided band (1 dof). Empty when a run lacks them
-    (results from before they were recorded).
+    For each axis the mean of the run-averaged ``e^2 / P`` over all epochs and over each
+    of :func:`speed_regimes`' classes (``moving``, ``rest``, ``between``: None where a class
+    has no epoch), each 1 for a consistent filter, and the share of epochs inside the
+    two-sided band (1 dof). Empty when a run lacks them (results from before they were
+    recorded).
     """
     if not nees or any(any(k not in r for k in AXIS_SERIES) for r in nees):
         return {}
@@ -335,7 +335,6 @@ def axis_summary(nees: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
     regimes = speed_regimes(nees, n)
     if regimes is None:
         return {}
-    moving, rest = regimes["moving"], regimes["rest"]
 
     def mean(v: np.ndarray, m: np.ndarray) -> float | None:
         return float(np.mean(v[m])) if m.any() else None
@@ -345,11 +344,10 @@ def axis_summary(nees: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
         avg = np.mean([r[name][:n] for r in nees], axis=0)
         out[name] = {
             "mean": float(np.mean(avg)),
-            "moving": mean(avg, moving),
-            "rest": mean(avg, rest),
+            **{r: mean(avg, regimes[r]) for r in REGIMES},
             "band_fraction": band_fraction(avg, 1, len(nees), p),
         }
-    out["epochs"] = {"all": n, "moving": int(moving.sum()), "rest": int(rest.sum())}
+    out["epochs"] = {"all": n, **{r: int(regimes[r].sum()) for r in REGIMES}}
     return out
 
 

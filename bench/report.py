@@ -95,17 +95,18 @@ def axis_table(ax: dict[str, Any]) -> list[str]:
         "position and velocity along the estimated track, across it and down, the attitude",
         f"about the body axes. Moving: {ep['moving']} of the {ep['all']} epochs, true speed",
         f"from {MOVING_SPEED_M_S:g} m/s on every seed; at rest: {ep['rest']}, below",
-        f"{REST_SPEED_M_S * 1e3:g} mm/s on every seed; between: the other "
+        f"{REST_SPEED_M_S * 1e3:g} mm/s on every seed; between (starting, stopping): the other "
         f"{ep['all'] - ep['moving'] - ep['rest']}.",
         "",
-        "| axis | all epochs | moving | at rest | epochs inside the band (1 dof) |",
-        "|---|---|---|---|---|",
+        "| axis | all epochs | moving | at rest | between | epochs inside the band (1 dof) |",
+        "|---|---|---|---|---|---|",
     ]
     for k in AXIS_SERIES:
         v = ax[k]
         lines.append(
             f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['moving'], 2)} | "
-            f"{_fmt(v['rest'], 2)} | {_fmt(v['band_fraction'], 3)} |"
+            f"{_fmt(v['rest'], 2)} | {_fmt(v.get('between'), 2)} | "
+            f"{_fmt(v['band_fraction'], 3)} |"
         )
     return lines
 

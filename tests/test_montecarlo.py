@@ -115,7 +115,7 @@ def test_axis_errors_resolve_each_block_along_the_track_and_the_body_axes():
     assert axis_errors(slow, e, np.eye(15))[3] == pytest.approx((head @ e[3:6]) ** 2, rel=1e-6)
 
 
-def test_axis_summary_splits_moving_and_rest_epochs():
+def test_axis_summary_splits_moving_rest_and_between_epochs():
     from bench.montecarlo import AXIS_SERIES, axis_summary
 
     t = np.arange(6.0)
@@ -126,12 +126,19 @@ def test_axis_summary_splits_moving_and_rest_epochs():
         for name in AXIS_SERIES:
             r[name] = (np.ones(6) * scale).tolist()
         r["velocity_across"] = [scale * 5.0] * 6
+        r["velocity_down"] = [0.0, 0.0, 1.0, 1.0, 1.0, scale * 4.0]  # the one between epoch
         runs.append(r)
     s = axis_summary(runs)
-    assert s["epochs"] == {"all": 6, "moving": 3, "rest": 2}
+    assert s["epochs"] == {"all": 6, "moving": 3, "rest": 2, "between": 1}
     assert s["position_along"]["mean"] == pytest.approx(1.0)
     assert s["velocity_across"]["moving"] == pytest.approx(5.0)
     assert s["velocity_across"]["rest"] == pytest.approx(5.0)
+    down = s["velocity_down"]  # the classes' means, weighted by their counts, are the mean
+    assert (down["moving"], down["rest"], down["between"]) == pytest.approx((1.0, 0.0, 4.0))
+    total = 3 * down["moving"] + 2 * down["rest"] + down["between"]
+    assert total == pytest.approx(6 * down["mean"])
+    only_moving = [dict(r, speed_m_s=[1.0] * 6) for r in runs]
+    assert axis_summary(only_moving)["velocity_down"]["between"] is None
     # 2 runs x 1 dof: the band holds 1 and not 5 (chi2(2)/2 at 97.5 %: 3.69)
     from scipy.stats import chi2
 
@@ -174,14 +181,16 @@ def test_the_report_tabulates_the_axes():
     from bench.montecarlo import AXIS_SERIES
     from bench.report import axis_table
 
-    ax = {k: {"mean": 1.0 + i, "moving": None, "rest": 0.5, "band_fraction": 0.25}
+    ax = {k: {"mean": 1.0 + i, "moving": None, "rest": 0.5, "between": 2.0, "band_fraction": 0.25}
           for i, k in enumerate(AXIS_SERIES)}  # fmt: skip
-    ax["epochs"] = {"all": 10, "moving": 0, "rest": 4}
+    ax["epochs"] = {"all": 10, "moving": 0, "rest": 4, "between": 6}
     lines = axis_table(ax)
     rows = [ln for ln in lines if ln.startswith("| ") and not ln.startswith("| axis")]
     assert [r.split(" | ")[0][2:] for r in rows] == list(AXIS_SERIES)
-    assert rows[8] == "| attitude_yaw | 9.00 | - | 0.50 | 0.250 |"  # no moving epoch: "-"
-    assert "0 of the 10 epochs" in " ".join(lines)
+    assert rows[8] == "| attitude_yaw | 9.00 | - | 0.50 | 2.00 | 0.250 |"  # no moving epoch: "-"
+    assert "0 of the 10 epochs" in " ".join(lines) and "the other 6." in " ".join(lines)
+    del ax["attitude_yaw"]["between"]  # a summary from before the class was split out
+    assert axis_table(ax)[-1] == "| attitude_yaw | 9.00 | - | 0.50 | - | 0.250 |"
 
 
 def test_the_consistency_table_lists_every_block_and_type_then_the_axes():
