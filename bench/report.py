@@ -87,7 +87,7 @@ def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
 
 def axis_table(ax: dict[str, Any]) -> list[str]:
     """Markdown lines of a per-axis consistency summary (``bench.montecarlo.axis_summary``)."""
-    from bench.montecarlo import AXIS_SERIES, MOVING_SPEED_M_S, REST_SPEED_M_S
+    from bench.montecarlo import AXIS_SERIES, MOVING_SPEED_M_S, REGIMES, REST_SPEED_M_S
 
     ep = ax["epochs"]
     lines = [
@@ -103,10 +103,9 @@ def axis_table(ax: dict[str, Any]) -> list[str]:
     ]
     for k in AXIS_SERIES:
         v = ax[k]
+        split = " | ".join(_fmt(v.get(r), 2) for r in REGIMES)  # as consistency_table's
         lines.append(
-            f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['moving'], 2)} | "
-            f"{_fmt(v['rest'], 2)} | {_fmt(v.get('between'), 2)} | "
-            f"{_fmt(v['band_fraction'], 3)} |"
+            f"| {k} | {_fmt(v['mean'], 2)} | {split} | {_fmt(v['band_fraction'], 3)} |"
         )
     return lines
 
