@@ -81,9 +81,11 @@ def rotation_consistent_velocity(
     Returns ``v_hat - R_D(-psi_D) v``, the truth's velocity turned into the estimate's
     heading, and ``T P T^T`` with ``T = I + (e_D x v_hat)`` in the psi_D column, its first
     order. The two differ from the additive error only at second order: by ``v psi_D^2/2``
-    along the track, which is 0.03 m/s after the paper IMU's 7 deg of heading drift and
-    which a linear filter cannot carry. The filter's heading-frame reset keeps its
-    covariance in these coordinates (``ins.errorstate.reset_frame``).
+    along the track, which is 0.03 m/s after the paper IMU's 7 deg of heading drift. The
+    filter's heading-frame reset keeps its covariance in these coordinates
+    (``ins.errorstate.reset_frame``). ``P`` is the linear covariance: without the second
+    order that the filter's reported velocity covariance may add
+    (``ins.aids.NavResult.velocity_second_order``), which this error takes out.
     """
     from ins.attitude import dcm_from_rotvec
 
@@ -130,6 +132,7 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
     horizontal speed.
     """
     from ins import errorstate
+    from ins.measurements import velocity_second_order_covariance
 
     res = run.extras["result"]
     if res.P is None:
@@ -146,7 +149,11 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
         for name, sl in BLOCKS.items():
             P = res.P[i][sl, sl]
             out[name][j] = float(e[sl] @ np.linalg.solve(P, e[sl]))
-        ev, Pv = rotation_consistent_velocity(states[i][3:6], x_truth[j][3:6], e, res.P[i][:9, :9])
+        P9 = res.P[i][:9, :9]
+        if res.velocity_second_order:
+            P9 = P9.copy()
+            P9[3:6, 3:6] -= velocity_second_order_covariance(states[i][3:6], P9[6:9, 6:9])
+        ev, Pv = rotation_consistent_velocity(states[i][3:6], x_truth[j][3:6], e, P9)
         out[VELOCITY_RC][j] = float(ev @ np.linalg.solve(Pv, ev))
         axes[j] = axis_errors(states[i], e, res.P[i])
     for k, name in enumerate(AXIS_SERIES):

@@ -583,6 +583,9 @@ class NavResult:
 
     Rows at ``solution.t`` (the initial state first for ``interval_mean``): bias estimates
     (m, 6), 1-sigma (m, 15); the innovation log; the standstill mask of the samples (n,).
+    Where ``velocity_second_order``, the velocity block of ``sigma`` and ``P`` holds the
+    second order of the velocity error in the attitude error as well
+    (``ins.errorstate.ErrorStateFilter``, "Reported covariance").
     """
 
     solution: NavSolution
@@ -595,6 +598,7 @@ class NavResult:
     #: consider parameters at the end (ins.consider.N_CONSIDER): estimates, 1-sigma
     c_hat: Array | None = None
     c_sigma: Array | None = None
+    velocity_second_order: bool = False
 
     def predicted_twodrms_m(self, t_from: float | None = None, t_to: float | None = None) -> float:
         """``2 sqrt(mean(P_NN + P_EE))`` over rows in [t_from, t_to] (default: the last row)."""
@@ -713,7 +717,8 @@ def run_nav(
         out.upd_t, out.upd_type, out.upd_y, out.upd_sigma, out.upd_nis, out.upd_change
     )
     return NavResult(
-        NavSolution.from_states(ts, xs), bs, ss, log, still, names, Ps, out.c_hat, out.c_sigma
+        NavSolution.from_states(ts, xs), bs, ss, log, still, names, Ps, out.c_hat, out.c_sigma,
+        out.velocity_second_order,
     )
 
 

@@ -147,6 +147,7 @@ from ins.measurements import (
     dcm_jit,
     position_model,
     velocity_model,
+    velocity_second_order_cov,
     zaru_model,
     zupt_model,
 )  # fmt: skip
@@ -567,7 +568,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     gnss_flag, gnss_lla,
     gnss_sigma,
     gnss_lever,
-    mark_flag, mark_lla, mark_sigma, mark_lever, gate, lever_mem,
+    mark_flag, mark_lla, mark_sigma, mark_lever, gate, lever_mem, so_cov,
     out_x, out_bias, out_sig, out_P, log_k, log_type, log_y, log_s, log_nis, log_dx,
 ):  # fmt: skip
     """Run the closed-loop error-state filter over a block of samples, in place.
@@ -577,7 +578,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     samples; the schedule arrays as :class:`ins.measurements.Schedule`. Row k of
     ``out_x`` (n, 10), ``out_bias`` (n, 6), ``out_sig`` (n, 15) holds the state after
     sample k and its updates, ``out_P`` (n, 15, 15) its covariance (or pass a (0, 15, 15)
-    array to skip it). Log rows: sample index in the block, type code,
+    array to skip it). With ``so_cov`` > 0 the reported velocity block (``out_sig``,
+    ``out_P``; never the filter's own ``P``) adds ``so_cov`` times the covariance of the
+    velocity error's second order in the attitude error
+    (:func:`ins.measurements.velocity_second_order_cov`). Log rows: sample index in the block, type code,
     innovation (3, NaN-padded), its sigma, NIS (negative: rejected by the gate), the change
     the update made to the estimate (15, :func:`applied_change`).
     Returns the number of log rows written.
@@ -639,6 +643,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     wjac = np.empty(3)
     wtmp = np.empty(3)
     lever_sigma = gyro_sigma.copy()
+    v_so = np.empty(3)
+    P_so = np.empty((3, 3))
+    Q_so = np.zeros((3, 3))
     if kind != KIND_POINT:
         lever_sigma *= math.sqrt(2.5)
     for k in range(t.shape[0]):
@@ -812,10 +819,21 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             fwd_prev += w1 * odo_lever[2] - w2 * (odo_lever[1] + c_hat[ODO_POINT])
         out_x[k, :] = x
         out_bias[k, :] = bias
+        if so_cov > 0.0:
+            for i in range(3):
+                v_so[i] = x[3 + i]
+                for j in range(3):
+                    P_so[i, j] = P[PSI + i, PSI + j]
+            velocity_second_order_cov(v_so, P_so, so_cov, Q_so)
         for i in range(N_STATES):
             out_sig[k, i] = math.sqrt(max(P[i, i], 0.0))
+        for i in range(3):
+            out_sig[k, DV + i] = math.sqrt(max(P[DV + i, DV + i] + Q_so[i, i], 0.0))
         if out_P.shape[0] > k:
             out_P[k, :, :] = P
+            for i in range(3):
+                for j in range(3):
+                    out_P[k, DV + i, DV + j] += Q_so[i, j]
     return n_log
 
 
@@ -945,7 +963,9 @@ class FilterChunk:
     t: Array  #: (n,) s
     x: Array  #: (n, 10) nav state after each sample and its updates (strapdown layout)
     bias: Array  #: (n, 6) bias estimates [b_a m/s^2, b_g rad/s]
-    sigma: Array  #: (n, 15) 1-sigma of the error state (STATE_LABELS)
+    #: (n, 15) 1-sigma of the error state (STATE_LABELS); the velocity's with its second
+    #: order where ``velocity_second_order`` (ErrorStateFilter, "Reported covariance")
+    sigma: Array
     upd_t: Array  #: (u,) s
     upd_type: NDArray[np.int64]  #: (u,) measurement type code (ins.measurements.TYPE_NAMES)
     upd_y: Array  #: (u, 3) innovation h(x^) - z, NaN-padded (NED m for positions)
@@ -953,11 +973,13 @@ class FilterChunk:
     upd_nis: Array  #: (u,) NIS; negative when the gate rejected the update
     #: (u, 15) what each update did to the estimate (CHANGE_LABELS; zero when rejected)
     upd_change: Array
-    P: Array | None = None  #: (n, 15, 15) covariance per row when recorded
+    P: Array | None = None  #: (n, 15, 15) covariance per row when recorded (as sigma)
     #: consider parameters after the block (:data:`N_CONSIDER`): estimates (zero where
     #: only considered) and 1-sigma
     c_hat: Array = field(default_factory=lambda: np.zeros(N_CONSIDER))
     c_sigma: Array = field(default_factory=lambda: np.zeros(N_CONSIDER))
+    #: the velocity block of sigma and P adds the second order's covariance
+    velocity_second_order: bool = False
 
 
 class ErrorStateFilter:
@@ -969,6 +991,16 @@ class ErrorStateFilter:
     the samples, ``noise`` from :meth:`FilterNoise.from_error_model`. ``hold_sigma`` (m,
     m/s) is the assumed flatness of the ``hold`` vertical channel. Call :meth:`run` on
     consecutive blocks of samples; the state is kept between calls.
+
+    Reported covariance. Once the NHC or the odometer holds the body velocity and their
+    second order is on (``Schedule.second_order``: its mean weight), the velocity block
+    that :meth:`run` reports adds the covariance of the velocity error's second order in
+    the attitude error (:func:`ins.measurements.velocity_second_order_cov`): the estimate
+    is then the mean of a velocity that lies on an arc about it, and the reported
+    covariance is that arc's. The filter's own ``P``, from which its gains come, stays
+    the linear one: no aid observes the arc (the odometer measures the speed, not its
+    direction), so a variance put into ``P`` would be taken out by the next odometer
+    update. ``report_second_order=False`` reports the linear covariance throughout.
     """
 
     def __init__(
@@ -985,6 +1017,7 @@ class ErrorStateFilter:
         vertical_tau_s: float = 10.0,
         hold_sigma: tuple[float, float] = (0.05, 0.05),
         estimate: ArrayLike = (),
+        report_second_order: bool = True,
     ):
         if kind not in KINDS:
             raise ValueError(f"kind = {kind!r}: expected one of {', '.join(KINDS)}")
@@ -1021,6 +1054,9 @@ class ErrorStateFilter:
         #: for the lever-arm terms (filter_loop): the previous raw gyro sample (3), how many
         #: samples were seen (0, 1, 2 = two or more) and the raw sample before that (3)
         self.lever_mem = np.zeros(7)
+        #: whether an NHC or odometer update was scheduled yet (the reported covariance)
+        self.body_aided = False
+        self.report_second_order = bool(report_second_order)
 
     def run(
         self,
@@ -1061,12 +1097,20 @@ class ErrorStateFilter:
             self.Pcc[ODO_POINT, ODO_POINT] = float(schedule.odo_param_sigma[0]) ** 2
             self.Pcc[ODO_TURN, ODO_TURN] = float(schedule.odo_param_sigma[1]) ** 2
         self.Pcc[0, 0] = float(schedule.odo_scale[0]) ** 2  # this block's odometer
+        self.body_aided = self.body_aided or bool(
+            np.any(schedule.nhc_flag) or np.any(schedule.odo_flag)
+        )
+        so_cov = (
+            float(schedule.second_order[0])
+            if self.body_aided and self.report_second_order
+            else 0.0
+        )
         u = filter_loop(  # type: ignore[call-arg]  # numba dispatcher: no signature for mypy
             self.x, self.mem, self.bias, self.P, self.pxc, self.Pcc, self.est, self.c_hat,
             self.t, t, gyro, accel,
             self.kind, self.vertical,
             self.h_ref, self.k1, self.k2, nz.q_a, nz.q_g, nz.q_ba, nz.tau_g, nz.var_bg,
-            self.hold_var, *schedule.arrays(), self.lever_mem,
+            self.hold_var, *schedule.arrays(), self.lever_mem, so_cov,
             out_x, out_b, out_s, out_P, lk, lt, ly, ls, ln, ld,
         )  # fmt: skip
         if n:
@@ -1075,7 +1119,7 @@ class ErrorStateFilter:
         P = out_P if record_cov else None
         return FilterChunk(
             t, out_x, out_b, out_s, t[lk[:u]], lt[:u], ly[:u], ls[:u], ln[:u], ld[:u], P,
-            self.c_hat.copy(), np.sqrt(np.maximum(np.diag(self.Pcc), 0.0)),
+            self.c_hat.copy(), np.sqrt(np.maximum(np.diag(self.Pcc), 0.0)), so_cov > 0.0,
         )  # fmt: skip
 
 

@@ -220,6 +220,58 @@ def body_velocity_second_order(x, C, P, rows, y, R, mean_w, var_w):
 
 
 @numba.njit(cache=True)
+def velocity_second_order_cov(v, P_psi, w, out):
+    """``w`` times the covariance (3, 3) of the velocity error's second order, into ``out``.
+
+    ``v`` (3,) the estimated ``v_n``, ``P_psi`` (3, 3) the attitude error's covariance.
+    Where the NHC and the odometer hold the body velocity, ``C^T v^ = C_true^T v_true``,
+    the true velocity is the estimate turned by the attitude error, ``v_true = exp([psi
+    x]) v^`` (``C_true = exp([psi x]) C``), so the error is ``dv = v^ - v_true = -[psi x]
+    v^ - [psi x]^2 v^ / 2 + O(3)``. The linear covariance carries the first term (through
+    ``P_vpsi``). The second is ``q_i = psi^T A_i psi / 2`` with ``A_i = v_i I - (e_i v^T + v
+    e_i^T) / 2``; its mean ``tr(A_i P_psi) / 2`` is what the ``mean`` second order of the
+    NHC and the odometer takes out of the estimate (:func:`body_velocity_second_order`),
+    and for a Gaussian psi its covariance is ``tr(A_i P_psi A_j P_psi) / 2`` (Isserlis),
+    uncorrelated with the linear part (odd moments vanish). For a heading error alone it is
+    ``v^2 sigma_psi^4 / 2`` along the track: 21 mm/s at 3 m/s with 0.1 rad of heading
+    sigma, where the odometer holds the speed to a few mm/s. It is the heading's banana:
+    the true velocity lies on an arc about the estimate, not on the tangent the linear
+    covariance spans.
+    """
+    A = np.empty((3, 3, 3))
+    for i in range(3):
+        for a in range(3):
+            for b in range(3):
+                A[i, a, b] = -0.5 * ((v[b] if a == i else 0.0) + (v[a] if b == i else 0.0))
+            A[i, a, a] += v[i]
+    AP = np.empty((3, 3, 3))
+    for i in range(3):
+        for a in range(3):
+            for b in range(3):
+                s = 0.0
+                for c in range(3):
+                    s += A[i, a, c] * P_psi[c, b]
+                AP[i, a, b] = s
+    for i in range(3):
+        for j in range(i + 1):
+            s = 0.0
+            for a in range(3):
+                for b in range(3):
+                    s += AP[i, a, b] * AP[j, b, a]
+            out[i, j] = out[j, i] = 0.5 * w * s
+
+
+def velocity_second_order_covariance(v_n: ArrayLike, P_psi: ArrayLike) -> Array:
+    """Covariance (3, 3) of the velocity error's second order (:func:`velocity_second_order_cov`)."""
+    out = np.empty((3, 3))
+    velocity_second_order_cov(
+        np.ascontiguousarray(v_n, dtype=float).reshape(3),
+        np.ascontiguousarray(P_psi, dtype=float).reshape(3, 3), 1.0, out,
+    )
+    return out
+
+
+@numba.njit(cache=True)
 def add_lever_gyro_noise(R, rows, lever, sigma_g):
     """Add the gyro sample noise carried by the lever-arm term ``omega x l`` to ``R`` (k, k).
 

@@ -1124,6 +1124,88 @@ def test_the_second_order_mean_centres_the_speed_along_a_misheaded_track(drive):
     assert abs(along["mean"].mean()) < 0.15 * expected, along["mean"].mean()  # 0.006
 
 
+
+def _misheaded_runs(drive, n_seeds, yaw_sigma=0.2, report=(True, False)):
+    """Filter outputs per seed on the drive with a drawn heading error nothing observes.
+
+    Perfect IMU, NHC and odometer (3 mm/s), no GNSS; the second order's mean on. The
+    heading errors are the normal quantiles ``yaw_sigma * Phi^-1((s + 0.5) / n_seeds)``, so
+    that their fourth moment, which the along-track error's variance is, is no draw.
+    """
+    from scipy.stats import norm
+
+    t, gyro, accel, truth, still = drive
+    noise = es.FilterNoise.from_error_model(MODEL)
+    sig = dict(SIG, nhc=0.003, odo=0.003)
+    P0 = SIG0.covariance(YAW0)
+    P0[8, 8] = yaw_sigma**2
+    runs = []
+    for seed in range(n_seeds):
+        rng = np.random.default_rng(300 + seed)
+        sch = _schedule(still, _measurements(truth, gyro, still, rng, sig), t.size, sig)
+        sch.gnss_flag[:] = False
+        sch.second_order = aids.second_order_weights("mean")
+        dx0 = np.zeros(15)
+        dx0[8] = yaw_sigma * norm.ppf((seed + 0.5) / n_seeds)
+        x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
+        runs.append({
+            r: es.ErrorStateFilter(
+                x0, P0, noise, t0=0.0, vertical="free", report_second_order=r
+            ).run(t, gyro, accel, sch, record_cov=True)
+            for r in report
+        })  # fmt: skip
+    return runs
+
+
+def test_the_reported_velocity_covariance_adds_the_second_order_and_nothing_else(drive):
+    # The filter's own P (its gains) stays linear: the estimates are the same bit for bit,
+    # and the reported covariance differs only in its velocity block, by the second
+    # order's covariance of the reported attitude covariance and velocity.
+    (run,) = _misheaded_runs(drive, 1)
+    on, off = run[True], run[False]
+    assert on.velocity_second_order and not off.velocity_second_order
+    np.testing.assert_array_equal(on.x, off.x)
+    np.testing.assert_array_equal(on.upd_nis, off.upd_nis)
+    d = on.P - off.P
+    d[:, 3:6, 3:6] = 0.0
+    assert np.abs(d).max() == 0.0
+    Q = np.array([ms.velocity_second_order_covariance(x[3:6], P[6:9, 6:9])
+                  for x, P in zip(on.x, on.P)])  # fmt: skip
+    np.testing.assert_allclose(on.P[:, 3:6, 3:6], off.P[:, 3:6, 3:6] + Q, rtol=1e-12, atol=0)
+    assert Q[:, 0, 0].max() > 10 * off.P[:, 3, 3].min()  # a real effect at 4 m/s, 0.2 rad
+    np.testing.assert_allclose(on.sigma**2, np.diagonal(on.P, axis1=1, axis2=2), rtol=1e-12)
+    # Nothing holds the body velocity without the NHC and the odometer: no second order.
+    t, gyro, accel, truth, still = drive
+    sch = _schedule(still, _measurements(truth, gyro, still, np.random.default_rng(1), SIG),
+                    t.size, SIG)  # fmt: skip
+    sch.nhc_flag[:] = sch.odo_flag[:] = sch.gnss_flag[:] = False
+    sch.second_order = aids.second_order_weights("mean")
+    noise = es.FilterNoise.from_error_model(MODEL)
+    out = es.ErrorStateFilter(truth.states[0], SIG0.covariance(YAW0), noise, t0=0.0,
+                              vertical="free").run(t, gyro, accel, sch)  # fmt: skip
+    assert not out.velocity_second_order
+
+
+def test_the_reported_covariance_holds_the_along_track_error_of_a_misheaded_car(drive):
+    # With the second order's mean taken out the estimate is the mean of a velocity on an
+    # arc, v (cos psi - E cos psi) along the estimated track: its variance, v^2 sigma^4 / 2,
+    # is no part of the linear covariance, which the odometer holds to a few mm/s. Over
+    # 32 quantiles of the heading error (0.2 rad, 4 m/s) the reported covariance holds the
+    # along-track error (measured: 0.94 of it on average), the linear does not (5350).
+    t = drive[0]
+    moving = (t > 30.0) & (t < 58.0)
+    ratio = {True: [], False: []}
+    truth = drive[3]
+    for run in _misheaded_runs(drive, 32):
+        for r, out in run.items():
+            v = out.x[moving, 3:6]
+            a = v / np.linalg.norm(v, axis=1, keepdims=True)
+            e = np.sum((v - truth.states[1:][moving, 3:6]) * a, axis=1)
+            p = np.einsum("ki,kij,kj->k", a, out.P[moving, 3:6, 3:6], a)
+            ratio[r].append(np.mean(e**2 / p))
+    assert 0.7 < np.mean(ratio[True]) < 1.3, np.mean(ratio[True])
+    assert np.mean(ratio[False]) > 100.0, np.mean(ratio[False])
+
 def test_zero_runs_marks_zero_readings_amid_zero_readings():
     z = [0.0, 0.0, 0.1, 0.0, 0.0, 0.0, -0.2, 0.0]
     assert aids.zero_runs(z, 3).tolist() == [1, 0, 0, 0, 1, 0, 0, 0]

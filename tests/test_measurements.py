@@ -200,3 +200,27 @@ def test_second_order_mean_and_variance_are_those_of_the_exact_model():
     assert abs(rest[:, 0].mean() + dy[0]) <= 0.03 * abs(dy[0])  # forward: -v sigma^2 / 2
     assert dy[0] == pytest.approx(0.5 * 3.0 * 0.03**2, rel=0.05)
     assert np.allclose(np.cov(rest.T), dR, rtol=0.08, atol=0.03 * dR[0, 0])
+
+
+def test_velocity_second_order_covariance_is_that_of_the_exact_rotation():
+    # Where the body velocity is held, v_true = exp([psi x]) v^ (C_true = exp([psi x]) C).
+    # Independent oracle: draw psi ~ N(0, P_psi), turn v^ with scipy's Rotation, take the
+    # linear part -psi x v^ out of v^ - v_true: the rest's covariance is the kernel's.
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(11)
+    v = np.array([2.0, -1.5, 0.3])
+    L = np.array([[0.02, 0.0, 0.0], [0.01, 0.03, 0.0], [-0.02, 0.01, 0.1]])
+    P_psi = L @ L.T  # correlated tilt and heading errors
+    psi = rng.multivariate_normal(np.zeros(3), P_psi, size=400_000)
+    q = v - Rotation.from_rotvec(psi).apply(v) + np.cross(psi, v)
+    Q = ms.velocity_second_order_covariance(v, P_psi)
+    np.testing.assert_allclose(Q, Q.T)
+    assert np.all(np.linalg.eigvalsh(Q) >= -1e-15)
+    assert np.abs(np.cov(q.T) - Q).max() <= 0.03 * np.abs(Q).max()
+    # a heading error alone: v^2 sigma^4 / 2 along the track, nothing across it or down
+    s2 = 0.1**2
+    Q = ms.velocity_second_order_covariance([3.0, 4.0, 0.0], np.diag([0.0, 0.0, s2]))
+    a = np.array([0.6, 0.8, 0.0])
+    np.testing.assert_allclose(Q, 25.0 * s2**2 / 2 * np.outer(a, a), atol=1e-15)
+    assert np.abs(ms.velocity_second_order_covariance(np.zeros(3), P_psi)).max() == 0.0
