@@ -13,9 +13,9 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 3.08 / 2.80 / 2.77 (position, velocity, attitude; 3 expected), 94 / 66 / 100 % of
+NEES means 3.08 / 2.38 / 2.77 (position, velocity, attitude; 3 expected), 94 / 64 / 100 % of
 the epochs in band; NIS means ZUPT 3.04 (3), ZARU 2.86 (3), NHC 1.22 (2), odometer 1.08 (1),
-79 / 95 / 34 / 92 % in band (this module's 99 % band: velocity NEES 77 %, NIS ZUPT 92, NHC
+79 / 95 / 34 / 92 % in band (this module's 99 % band: velocity NEES 79 %, NIS ZUPT 92, NHC
 53, odometer 98 %). The odometer's zero readings amid zero readings are left out since
 ``AidConfig.odo_zero_run``: with them, ZUPT 73 % and odometer 87 % (99 %: 86 and 92 %).
 A NIS epoch is a time at which every seed has a fresh update of the type
@@ -38,8 +38,11 @@ sample, with the accelerometer noise at rest from the samples themselves and a s
 sample (0.4 s) at 0.4 mm/s (``bench.trial.aiding_data``) they are white and the NIS 2.98.
 What is left: the additive velocity error carries the second order v psi^2/2 of the
 heading error late in the run (velocity NEES 5-8 over the last lap; 3-4 since the NHC and
-the odometer take its mean out, ``ins.measurements.body_velocity_second_order``, while its
-variance stays out of the covariance), at rest the velocity claims too little (the ZUPT's
+the odometer take its mean out, ``ins.measurements.body_velocity_second_order``; its
+variance is in the reported covariance, ``ins.measurements.velocity_second_order_cov``,
+which on seeds 31-60, 61-90 and 91-120 takes the velocity from 50 / 49 / 46 % of the epochs
+in band to 75 / 79 / 75 %, and on these 30 seeds, whose heading draws are small, from 66 to
+64 %), at rest the velocity claims too little (the ZUPT's
 sigma is above what the car does), and the NHC's lateral sigma still exceeds its
 innovations. These 30 seeds are also 30 draws of each run's
 constant sensor errors: their z gyro scale errors have an rms of 0.83 % against the
