@@ -581,9 +581,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     array to skip it). With ``so_cov`` > 0 the reported velocity block (``out_sig``,
     ``out_P``; never the filter's own ``P``) adds ``so_cov`` times the covariance of the
     velocity error's second order in the attitude error
-    (:func:`ins.measurements.velocity_second_order_cov`). Log rows: sample index in the block, type code,
-    innovation (3, NaN-padded), its sigma, NIS (negative: rejected by the gate), the change
-    the update made to the estimate (15, :func:`applied_change`).
+    (:func:`ins.measurements.velocity_second_order_cov`). Log rows: sample index in the
+    block, type code, innovation (3, NaN-padded), its sigma, NIS (negative: rejected by the
+    gate), the change the update made to the estimate (15, :func:`applied_change`).
     Returns the number of log rows written.
     """
     F = np.zeros((N_STATES, N_STATES))

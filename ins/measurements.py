@@ -262,7 +262,7 @@ def velocity_second_order_cov(v, P_psi, w, out):
 
 
 def velocity_second_order_covariance(v_n: ArrayLike, P_psi: ArrayLike) -> Array:
-    """Covariance (3, 3) of the velocity error's second order (:func:`velocity_second_order_cov`)."""
+    """Covariance (3, 3) of the velocity error's second order: :func:`velocity_second_order_cov`."""
     out = np.empty((3, 3))
     velocity_second_order_cov(
         np.ascontiguousarray(v_n, dtype=float).reshape(3),

@@ -1170,7 +1170,7 @@ def test_the_reported_velocity_covariance_adds_the_second_order_and_nothing_else
     d[:, 3:6, 3:6] = 0.0
     assert np.abs(d).max() == 0.0
     Q = np.array([ms.velocity_second_order_covariance(x[3:6], P[6:9, 6:9])
-                  for x, P in zip(on.x, on.P)])  # fmt: skip
+                  for x, P in zip(on.x, on.P, strict=True)])  # fmt: skip
     np.testing.assert_allclose(on.P[:, 3:6, 3:6], off.P[:, 3:6, 3:6] + Q, rtol=1e-12, atol=0)
     assert Q[:, 0, 0].max() > 10 * off.P[:, 3, 3].min()  # a real effect at 4 m/s, 0.2 rad
     np.testing.assert_allclose(on.sigma**2, np.diagonal(on.P, axis1=1, axis2=2), rtol=1e-12)
