@@ -1086,54 +1086,15 @@ def test_the_consider_covariance_carries_the_error_each_parameter_causes():
         assert abs(slope - 1.0) < 0.03 and resid < 0.03, (name, slope, resid)
 
 
-def test_the_second_order_mean_centres_the_speed_along_a_misheaded_track(drive):
-    # A heading error psi that nothing observes (perfect IMU, NHC and odometer, no GNSS):
-    # the linear filter holds the odometer's speed along its own track, so its additive
-    # velocity error there is v (1 - cos psi) > 0 on every seed, v sigma^2 / 2 on average.
-    # With the second-order mean (ins.measurements.body_velocity_second_order) the estimate
-    # is the mean of the true velocity, v (1 - sigma^2 / 2): centred over the seeds.
-    t, gyro, accel, truth, still = drive
-    n = t.size
-    noise = es.FilterNoise.from_error_model(MODEL)
-    sig = dict(SIG, nhc=0.003, odo=0.003)
-    yaw_sigma = 0.2
-    moving = (t > 30.0) & (t < 58.0)  # 4 m/s, after the first corner and through the second
-    P0 = SIG0.covariance(YAW0)
-    P0[8, 8] = yaw_sigma**2
-    along = {"off": [], "mean": []}
-    for seed in range(24):  # each seed's data and heading error, navigated both ways
-        rng = np.random.default_rng(300 + seed)
-        sch = _schedule(still, _measurements(truth, gyro, still, rng, sig), n, sig)
-        sch.gnss_flag[:] = False
-        dx0 = np.zeros(15)
-        dx0[8] = rng.normal(0.0, yaw_sigma)
-        x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
-        for name, errs in along.items():
-            sch.second_order = aids.second_order_weights(name)
-            out = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free").run(
-                t, gyro, accel, sch
-            )
-            v_hat = out.x[moving, 3:5]
-            track = v_hat / np.linalg.norm(v_hat, axis=1, keepdims=True)
-            e = v_hat - truth.states[1:][moving, 3:5]
-            errs.append(np.mean(np.sum(e * track, axis=1)))
-    along = {name: np.array(errs) for name, errs in along.items()}
-    expected = 0.5 * 4.0 * yaw_sigma**2  # 0.08 m/s
-    assert np.all(along["off"] > 0.0)
-    assert along["off"].mean() == pytest.approx(expected, rel=0.2)  # measured: 0.079
-    assert abs(along["mean"].mean()) < 0.15 * expected, along["mean"].mean()  # 0.006
+def _misheaded_runs(drive, n_seeds, heading, variants, yaw_sigma=0.2, record_cov=False):
+    """Filter outputs per seed on the drive with a heading error that nothing observes.
 
-
-
-def _misheaded_runs(drive, n_seeds, yaw_sigma=0.2, report=(True, False)):
-    """Filter outputs per seed on the drive with a drawn heading error nothing observes.
-
-    Perfect IMU, NHC and odometer (3 mm/s), no GNSS; the second order's mean on. The
-    heading errors are the normal quantiles ``yaw_sigma * Phi^-1((s + 0.5) / n_seeds)``, so
-    that their fourth moment, which the along-track error's variance is, is no draw.
+    Perfect IMU, NHC and odometer (3 mm/s), no GNSS, the heading's prior sigma
+    ``yaw_sigma``. Seed s draws its measurement noise from ``default_rng(300 + s)``, then
+    its heading error ``heading(s, rng)``. ``variants`` maps a key of each run's dict to
+    ``(second_order, report)``: the second order's name (``ins.aids.SECOND_ORDER``) and
+    the filter's ``report_second_order``.
     """
-    from scipy.stats import norm
-
     t, gyro, accel, truth, still = drive
     noise = es.FilterNoise.from_error_model(MODEL)
     sig = dict(SIG, nhc=0.003, odo=0.003)
@@ -1144,24 +1105,66 @@ def _misheaded_runs(drive, n_seeds, yaw_sigma=0.2, report=(True, False)):
         rng = np.random.default_rng(300 + seed)
         sch = _schedule(still, _measurements(truth, gyro, still, rng, sig), t.size, sig)
         sch.gnss_flag[:] = False
-        sch.second_order = aids.second_order_weights("mean")
         dx0 = np.zeros(15)
-        dx0[8] = yaw_sigma * norm.ppf((seed + 0.5) / n_seeds)
+        dx0[8] = heading(seed, rng)
         x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
-        runs.append({
-            r: es.ErrorStateFilter(
-                x0, P0, noise, t0=0.0, vertical="free", report_second_order=r
-            ).run(t, gyro, accel, sch, record_cov=True)
-            for r in report
-        })  # fmt: skip
+        run = {}
+        for key, (order, report) in variants.items():
+            sch.second_order = aids.second_order_weights(order)
+            flt = es.ErrorStateFilter(
+                x0, P0, noise, t0=0.0, vertical="free", report_second_order=report
+            )
+            run[key] = flt.run(t, gyro, accel, sch, record_cov=record_cov)
+        runs.append(run)
     return runs
+
+
+def _quantile_headings(n_seeds, yaw_sigma=0.2):
+    """Heading errors at the normal quantiles ``yaw_sigma * Phi^-1((s + 0.5) / n_seeds)``.
+
+    Their fourth moment, which the along-track error's variance is, is then no draw.
+    """
+    from scipy.stats import norm
+
+    return lambda seed, rng: yaw_sigma * norm.ppf((seed + 0.5) / n_seeds)
+
+
+#: the second order's mean on, the arc in the reported covariance or not
+_ARC = {True: ("mean", True), False: ("mean", False)}
+
+
+def test_the_second_order_mean_centres_the_speed_along_a_misheaded_track(drive):
+    # A heading error psi that nothing observes (perfect IMU, NHC and odometer, no GNSS):
+    # the linear filter holds the odometer's speed along its own track, so its additive
+    # velocity error there is v (1 - cos psi) > 0 on every seed, v sigma^2 / 2 on average.
+    # With the second-order mean (ins.measurements.body_velocity_second_order) the estimate
+    # is the mean of the true velocity, v (1 - sigma^2 / 2): centred over the seeds.
+    t, truth = drive[0], drive[3]
+    yaw_sigma = 0.2
+    moving = (t > 30.0) & (t < 58.0)  # 4 m/s, after the first corner and through the second
+    runs = _misheaded_runs(  # each seed's data and heading error, navigated both ways
+        drive, 24, lambda seed, rng: rng.normal(0.0, yaw_sigma),
+        {"off": ("off", True), "mean": ("mean", True)}, yaw_sigma,
+    )  # fmt: skip
+    along = {name: [] for name in ("off", "mean")}
+    for run in runs:
+        for name, errs in along.items():
+            v_hat = run[name].x[moving, 3:5]
+            track = v_hat / np.linalg.norm(v_hat, axis=1, keepdims=True)
+            e = v_hat - truth.states[1:][moving, 3:5]
+            errs.append(np.mean(np.sum(e * track, axis=1)))
+    along = {name: np.array(errs) for name, errs in along.items()}
+    expected = 0.5 * 4.0 * yaw_sigma**2  # 0.08 m/s
+    assert np.all(along["off"] > 0.0)
+    assert along["off"].mean() == pytest.approx(expected, rel=0.2)  # measured: 0.079
+    assert abs(along["mean"].mean()) < 0.15 * expected, along["mean"].mean()  # 0.006
 
 
 def test_the_reported_velocity_covariance_adds_the_second_order_and_nothing_else(drive):
     # The filter's own P (its gains) stays linear: the estimates are the same bit for bit,
     # and the reported covariance differs only in its velocity block, by the second
     # order's covariance of the reported attitude covariance and velocity.
-    (run,) = _misheaded_runs(drive, 1)
+    (run,) = _misheaded_runs(drive, 1, _quantile_headings(1), _ARC, record_cov=True)
     on, off = run[True], run[False]
     assert on.velocity_second_order and not off.velocity_second_order
     np.testing.assert_array_equal(on.x, off.x)
@@ -1196,7 +1199,7 @@ def test_the_reported_covariance_holds_the_along_track_error_of_a_misheaded_car(
     moving = (t > 30.0) & (t < 58.0)
     ratio = {True: [], False: []}
     truth = drive[3]
-    for run in _misheaded_runs(drive, 32):
+    for run in _misheaded_runs(drive, 32, _quantile_headings(32), _ARC, record_cov=True):
         for r, out in run.items():
             v = out.x[moving, 3:6]
             a = v / np.linalg.norm(v, axis=1, keepdims=True)
@@ -1205,6 +1208,7 @@ def test_the_reported_covariance_holds_the_along_track_error_of_a_misheaded_car(
             ratio[r].append(np.mean(e**2 / p))
     assert 0.7 < np.mean(ratio[True]) < 1.3, np.mean(ratio[True])
     assert np.mean(ratio[False]) > 100.0, np.mean(ratio[False])
+
 
 def test_zero_runs_marks_zero_readings_amid_zero_readings():
     z = [0.0, 0.0, 0.1, 0.0, 0.0, 0.0, -0.2, 0.0]
