@@ -312,12 +312,6 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # 3 (triangle-3-stops, 30 seeds; 0.25 mm/s: 3.2), but its innovations were
         # correlated (lag 1: +0.176, white within 0.016): the standing INS drifts smoothly.
         # Every 8th (0.4 s) at 0.4 mm/s they are white (+0.013 within 0.023), NIS 2.98.
-        # The rest noise is now the variance of the samples' sums over one ZUPT interval
-        # in 2 s windows (ins.aids.rest_accel_noise: the one-sample variance of the
-        # Butterworth's point samples under-reads the density, 0.56 of it), and the sigma
-        # what the standing IMU does, 0.1 mm/s (0.10-0.13 mm/s horizontal, 0.06-0.07
-        # vertical, rms at a standstill, seeds 1-3; README "A rest noise over the ZUPT
-        # interval").
         # NHC: applied every 0.4 s, longer than the rear contact's bounce (0.021 m/s rms,
         # correlated over 0.15 s) and slip residual are correlated, so each update is
         # nearly independent. Vertical: the bounce grows with
@@ -336,9 +330,9 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # 2.5-3.2 ms on seeds 1-10, median 2.9 ms).
         "aid_config": AidConfig(
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
-            zupt_sigma_m_s=0.0001,
+            zupt_sigma_m_s=0.0004,
             zupt_interval_s=0.4,
-            rest_noise_window_s=2.0,
+            rest_noise_window_s=1.0,
             nhc_sigma_m_s=(0.007, 0.0055),
             nhc_sigma_per_speed=(0.0, 0.006),
             nhc_interval_s=0.4,

@@ -117,7 +117,7 @@ class AidConfig:
 
     #: velocity of a standing car (suspension sway), m/s, 1 sigma of one ZUPT. The default
     #: is loose, for a ZUPT at every sample of an unknown vehicle; the bench car stands to
-    #: 0.1 mm/s rms where the detector fires (its settings, 0.1 mm/s every 0.4 s, are in
+    #: 0.1 mm/s rms where the detector fires (its settings, 0.4 mm/s every 0.4 s, are in
     #: bench.trial.aiding_data)
     zupt_sigma_m_s: float = 0.0015
     #: time between ZUPT updates at a standstill, s (0: every sample; the ZARU has its own,
@@ -130,12 +130,11 @@ class AidConfig:
     #: samples are correlated (the low-pass, a held A/D code), and a ZARU at every sample
     #: counts the same noise several times as independent information on the gyro bias.
     zaru_interval_s: float = 0.0
-    #: window, s, over which the accelerometer samples' own noise (per axis, centred: the
-    #: variance of their sums over one ``zupt_interval_s``, :func:`rest_accel_noise`) sets
-    #: the accelerometer white noise at a standstill, never above the error model's (0: the
-    #: model's throughout). An A/D whose input noise is below one count holds one code at
-    #: rest and has no noise there (the paper's x accelerometer on some seeds); the floor
-    #: is 1 % of the model's variance.
+    #: window, s, over which the accelerometer samples' own variance (per axis, centred)
+    #: sets the accelerometer white noise at a standstill, never above the error model's
+    #: (0: the model's throughout). An A/D whose input noise is below one count holds one
+    #: code at rest and has no noise there (the paper's x accelerometer on some seeds);
+    #: the floor is 1 % of the model's variance.
     rest_noise_window_s: float = 0.0
     zaru_extra_rad_s: float = 1e-4  #: added in quadrature to the gyro sample noise: sway
     #: lateral, vertical velocity of the NHC point, m/s: applied at every sample, the white
@@ -295,41 +294,21 @@ def zero_runs(speed: ArrayLike, run: int) -> NDArray[np.bool_]:
     return np.convolve(pad, np.ones(run, int), mode="valid") == run
 
 
-def rest_accel_noise(
-    accel: ArrayLike, dt: float, window_s: float, model: ImuErrorModel, block: int = 1
-) -> Array:
+def rest_accel_noise(accel: ArrayLike, dt: float, window_s: float, model: ImuErrorModel) -> Array:
     """Accelerometer white-noise density^2 (n, 3), (m/s^2)^2/Hz, from the samples themselves.
 
-    Per axis, over a centred window of ``window_s`` (edges padded with the end samples): the
-    variance of the sums of ``block`` consecutive samples, over ``block``, times ``dt``; at
-    least 1 % of the error model's density^2 and never above it
+    The variance of each axis over a centred window of ``window_s`` (edges padded with the
+    end samples) times ``dt``; at least 1 % of the error model's density^2 and never above it
     (:attr:`AidConfig.rest_noise_window_s`). Meant for standstills only, where the samples
-    vary by their noise alone. With ``block = 1`` it is the samples' variance, which is the
-    density only for white samples: point samples behind a low-pass are correlated, and
-    their one-sample variance under-reads the density that integrates into the velocity
-    (the paper's 5 Hz Butterworth at 20 Hz: 0.56 of it; a held A/D code that toggles for a
-    few samples at a time, more). The sums over one ZUPT interval (``block`` samples) are
-    what the velocity integrates between two ZUPTs.
+    vary by their noise alone.
     """
-    if isinstance(block, bool) or not isinstance(block, (int, np.integer)) or block < 1:
-        raise ValueError(f"block = {block!r}: expected a whole number of samples >= 1")
+    from numpy.lib.stride_tricks import sliding_window_view
+
     a = np.asarray(accel, float).reshape(-1, 3)
-    n = a.shape[0]
-    q_model = np.asarray(model.accel_noise_density_m_s2_rthz, float) ** 2
-    if n == 0:
-        return np.empty((0, 3))
-    k = min(int(block), n)
-    cs = np.vstack([np.zeros((1, 3)), np.cumsum(a - np.median(a, axis=0), axis=0)])
-    sums = cs[k:] - cs[:-k]  # (n - k + 1, 3): the sum of the k samples from each sample on
-    front = (k - 1) // 2  # row i: the sum of the k samples centred on sample i
-    sums = np.pad(sums, ((front, k - 1 - front), (0, 0)), mode="edge")
     half = max(1, int(round(0.5 * window_s / dt)))
-    pad = np.pad(sums, ((half, half), (0, 0)), mode="edge")
-    w = 2 * half + 1
-    s1 = np.vstack([np.zeros((1, 3)), np.cumsum(pad, axis=0)])
-    s2 = np.vstack([np.zeros((1, 3)), np.cumsum(pad * pad, axis=0)])
-    mean = (s1[w:] - s1[:-w]) / w
-    var = np.maximum((s2[w:] - s2[:-w]) / w - mean * mean, 0.0) / k
+    pad = np.pad(a, ((half, half), (0, 0)), mode="edge")
+    var = sliding_window_view(pad, 2 * half + 1, axis=0).var(axis=2)
+    q_model = np.asarray(model.accel_noise_density_m_s2_rthz, float) ** 2
     return np.clip(var * dt, 0.01 * q_model, q_model)
 
 
@@ -382,8 +361,7 @@ def build_schedule(
         s.vel_sigma[:] = config.zupt_sigma_m_s
         window_s = _seconds(config, "rest_noise_window_s")
         if window_s > 0.0:
-            block = _every(config, "zupt_interval_s", dt)
-            q = rest_accel_noise(accel, dt, window_s, model, block)
+            q = rest_accel_noise(accel, dt, window_s, model)
             s.still_q_a[still] = q[still]
         # zupt: observability-constrained standstill updates (ins.measurements.zupt_model);
         # paper: the paper's H = [0 I 0].

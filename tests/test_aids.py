@@ -452,38 +452,6 @@ def test_rest_noise_is_the_accelerometer_samples_own_variance():
     assert not s0.still_q_a.any()
 
 
-def test_rest_noise_over_a_block_reads_the_density_of_low_passed_point_samples():
-    # White noise of density N through the paper's 2nd-order 5 Hz Butterworth, point-sampled
-    # at 20 Hz. Its density at low frequency is still N (unit DC gain), which is what a
-    # velocity integrates over 0.4 s, but neighbouring samples are correlated: the samples'
-    # own variance reads only the low-pass's noise bandwidth. The oracle: the variance of a
-    # sum of k samples from the filter's impulse response, sum_|m|<k (k - |m|) r(m).
-    from scipy.signal import butter, sosfilt
-
-    rng = np.random.default_rng(11)
-    fine, every, dens = 0.001, 50, 2e-3  # 1 kHz underneath, 20 Hz out, (m/s^2)/sqrt(Hz)
-    sos = butter(2, 5.0, fs=1.0 / fine, output="sos")
-    n = 20_000
-    white = rng.normal(0.0, dens / np.sqrt(fine), (n * every, 3))
-    acc = sosfilt(sos, white, axis=0)[::every]
-    h = sosfilt(sos, np.r_[1.0, np.zeros(4000)])  # impulse response at 1 kHz
-    r = np.array([h[: h.size - m * every] @ h[m * every :] for m in range(10)])
-    r *= dens**2 / fine  # autocovariance of the 20 Hz samples
-    big = dataclasses.replace(MODEL, accel_noise_density_m_s2_rthz=(3 * dens,) * 3)  # no cap
-    for k, lo_hi in ((1, (0.5, 0.6)), (8, (0.9, 1.0))):
-        q = aids.rest_accel_noise(acc, DT, 200.0, big, block=k)[2000:-2000]
-        oracle = (k * r[0] + 2 * sum((k - m) * r[m] for m in range(1, k))) / k * DT
-        assert np.allclose(q.mean(axis=0), oracle, rtol=0.05), (k, q.mean(axis=0), oracle)
-        assert lo_hi[0] < oracle / dens**2 < lo_hi[1]  # 0.56 and 0.96 of the density
-    # block 1 is the samples' variance; a bad block is an error
-    assert np.allclose(
-        aids.rest_accel_noise(acc[:500], DT, 2.0, big, block=1),
-        aids.rest_accel_noise(acc[:500], DT, 2.0, big),
-    )
-    with pytest.raises(ValueError, match="block = 0: expected"):
-        aids.rest_accel_noise(acc, DT, 2.0, big, block=0)
-
-
 def test_schedule_wiring(drive):
     t, gyro, accel, truth, still = drive
     n = t.size
