@@ -171,7 +171,7 @@ def lever_consider_columns(H, w, hc):
 
 
 @numba.njit(cache=True)
-def schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S_out, keep, est):
+def schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S_out, keep, est, cxv):
     """Schmidt-Kalman update with consider block and gain masks; returns the NIS (-1: not PD).
 
     The innovation ``y = H dx + hc c + v`` (m,) depends on the error state (H (m, 15)),
@@ -185,7 +185,10 @@ def schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S_out, keep, est):
     ``Pcc+ = Pcc - Kc Ccy^T - Ccy Kc^T + Kc S Kc^T``. ``dx += K y``, ``dc += Kc y``. With
     every ``est`` zero the parameters are not updated (the Schmidt filter), so they stay
     independent: then only the diagonal of ``Pcc`` is read. With every ``keep`` and ``est``
-    one this is the Kalman update of the augmented state.
+    one this is the Kalman update of the augmented state. ``cxv`` (15, m) is the covariance
+    of the error state with the measurement noise (zero for most measurements; a ZARU's
+    noise is the gyro sample that the attitude has integrated): it adds to ``Cxy``, and
+    ``H cxv + cxv^T H^T`` to ``S``; the Joseph form above holds as it is.
     """
     n = P.shape[0]
     m = y.shape[0]
@@ -199,7 +202,7 @@ def schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S_out, keep, est):
                     s += P[i, k] * H[j, k]
             for c in range(nc):
                 s += pxc[i, c] * hc[j, c]
-            Cxy[i, j] = s
+            Cxy[i, j] = s + cxv[i, j]
     n_est = 0
     for c in range(nc):
         if est[c] != 0.0:
@@ -224,7 +227,9 @@ def schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S_out, keep, est):
             s = R[i, j]
             for k in range(n):
                 if H[i, k] != 0.0:
-                    s += H[i, k] * Cxy[k, j]
+                    s += H[i, k] * Cxy[k, j]  # holds H cxv
+                if H[j, k] != 0.0:
+                    s += cxv[k, i] * H[j, k]  # its transpose, cxv^T H^T
             for c in range(nc):
                 s += hc[i, c] * Ccy[c, j]
             S_out[i, j] = s

@@ -477,13 +477,15 @@ def applied_change(dx, vertical, change):
 
 @numba.njit(cache=True)
 def _update_c(
-    P, pxc, Pcc, x, bias, c_hat, dx, dc, y, H, hc, R, S, gate, vertical, save, keep, est, change
+    P, pxc, Pcc, x, bias, c_hat, dx, dc, y, H, hc, R, S, gate, vertical, save, keep, est, change,
+    cxv,
 ):
     """One gated Schmidt update (:func:`schmidt_update`) and closed-loop correction; NIS.
 
     ``save`` holds scratch copies (P, pxc, Pcc) to restore when the gate rejects. The
     estimated parameters' corrections go into ``c_hat``. ``change`` (15,) receives what the
-    correction did to the estimate (:func:`applied_change`; zero when rejected).
+    correction did to the estimate (:func:`applied_change`; zero when rejected). ``cxv``
+    (15, m): the error state's covariance with the measurement noise.
     """
     m = y.shape[0]
     change[:] = 0.0
@@ -494,7 +496,7 @@ def _update_c(
         Pcc_save[:, :] = Pcc
     dx[:] = 0.0
     dc[:] = 0.0
-    nis = schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S, keep, est)
+    nis = schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S, keep, est, cxv)
     if nis < 0.0 or nis > gate[m]:
         P[:, :] = P_save
         pxc[:, :] = pxc_save
@@ -584,6 +586,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     (:func:`ins.measurements.velocity_second_order_cov`). Log rows: sample index in the
     block, type code, innovation (3, NaN-padded), its sigma, NIS (negative: rejected by the
     gate), the change the update made to the estimate (15, :func:`applied_change`).
+    A ZARU carries its noise's covariance with the attitude error (the gyro sample's noise
+    is the tilt's last increment); a point sample's ZARU is applied two samples late, when
+    the three-sample rule has integrated all of that sample, and logged at that sample.
     Returns the number of log rows written.
     """
     F = np.zeros((N_STATES, N_STATES))
@@ -597,6 +602,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     y3, H3, R3, S3 = np.empty(3), np.empty((3, N_STATES)), np.empty((3, 3)), np.empty((3, 3))
     y2, H2, R2, S2 = np.empty(2), np.empty((2, N_STATES)), np.empty((2, 2)), np.empty((2, 2))
     y1, H1, R1, S1 = np.empty(1), np.empty((1, N_STATES)), np.empty((1, 1)), np.empty((1, 1))
+    # covariance of the error state with an update's noise: zero but for the ZARU's
+    cx1, cx2, cx3 = np.zeros((N_STATES, 1)), np.zeros((N_STATES, 2)), np.zeros((N_STATES, 3))
+    cx_zaru = np.zeros((N_STATES, 3))
+    g_old = np.zeros(3)
     fd = np.empty(3)
     lev_nhc = np.zeros(3)
     lev_odo = np.zeros(3)
@@ -650,6 +659,15 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         lever_sigma *= math.sqrt(2.5)
     for k in range(t.shape[0]):
         dt = t[k] - t_prev
+        # The ZARU's noise is the gyro sample's, which the attitude integrates: a point
+        # sample through the next two steps (the three-sample rule), an interval mean in
+        # its own. So a point sample's ZARU waits until the step two samples on, when the
+        # attitude holds all of it, and then carries that covariance (cx_zaru).
+        zaru_old = lever_mem[8] > 0.0 and lever_mem[3] > 1.0
+        for i in range(3):
+            g_old[i] = lever_mem[4 + i]  # the gyro sample two back
+        lever_mem[8] = lever_mem[7]
+        lever_mem[7] = 1.0 if zaru_flag[k] else 0.0
         for i in range(3):
             if kind == KIND_POINT or lever_mem[3] == 0.0:
                 wlev[i] = gyro[k, i]
@@ -710,19 +728,28 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 velocity_model(x, vel_z[k], vel_sigma[k], y3, H3, R3)
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
-                keep_still, est, change,
+                keep_still, est, change, cx3,
             )
             n_log = _log(
                 k, VELOCITY, y3, S3, nis, change, n_log, log_k, log_type, log_y, log_s,
                 log_nis, log_dx,
             )
-        if zaru_flag[k] or nhc_flag[k] or odo_flag[k] or gnss_flag[k] or mark_flag[k]:
+        do_zaru = zaru_old if kind == KIND_POINT else zaru_flag[k]
+        if do_zaru or nhc_flag[k] or odo_flag[k] or gnss_flag[k] or mark_flag[k]:
             dcm_jit(x, C)
-        if zaru_flag[k]:
-            zaru_model(x, C, bias, gyro[k], zaru_sigma, y3, H3, R3)
+        if do_zaru:
+            if kind == KIND_POINT:
+                zaru_model(x, C, bias, g_old, zaru_sigma, y3, H3, R3)
+            else:
+                zaru_model(x, C, bias, gyro[k], zaru_sigma, y3, H3, R3)
+            # cov(psi, v): the sample's noise n turned the attitude by -C n dt, and the
+            # ZARU's noise is -n (y = b^ + omega_ie - omega_m)
+            for i in range(3):
+                for j in range(3):
+                    cx_zaru[PSI + i, j] = dt * C[i, j] * gyro_sigma[j] * gyro_sigma[j]
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
-                keep_still, est, change,
+                keep_still, est, change, cx_zaru,
             )
             n_log = _log(
                 k, ZARU, y3, S3, nis, change, n_log, log_k, log_type, log_y, log_s,
@@ -749,7 +776,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             hc2[0, NHC_SLIP] = wjac[2] * v_x
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y2, H2, hc2, R2, S2, gate, vertical, save,
-                keep_all, est, change,
+                keep_all, est, change, cx2,
             )
             n_log = _log(
                 k, NHC, y2, S2, nis, change, n_log, log_k, log_type, log_y, log_s,
@@ -784,7 +811,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             hc_odo[0, ODO_TURN] = -wjac[2] * fwd_now
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y1, H1, hc_odo, R1, S1, gate, vertical, save,
-                keep_all, est, change,
+                keep_all, est, change, cx1,
             )
             n_log = _log(
                 k, ODOMETER, y1, S1, nis, change, n_log, log_k, log_type, log_y, log_s,
@@ -795,7 +822,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             position_model(x, C, gnss_lever, gnss_lla[k], gnss_sigma[k], y3, H3, R3)
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
-                keep_all, est, change,
+                keep_all, est, change, cx3,
             )
             n_log = _log(
                 k, GNSS, y3, S3, nis, change, n_log, log_k, log_type, log_y, log_s,
@@ -806,7 +833,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             position_model(x, C, mark_lever, mark_lla, mark_sigma, y3, H3, R3)
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
-                keep_all, est, change,
+                keep_all, est, change, cx3,
             )
             n_log = _log(
                 k, MARK, y3, S3, nis, change, n_log, log_k, log_type, log_y, log_s,
@@ -1053,7 +1080,9 @@ class ErrorStateFilter:
         self.n_seen = 0
         #: for the lever-arm terms (filter_loop): the previous raw gyro sample (3), how many
         #: samples were seen (0, 1, 2 = two or more) and the raw sample before that (3)
-        self.lever_mem = np.zeros(7)
+        #: the loop's memory across chunks: the last two gyro samples (0:3, 4:7), how many
+        #: (3), the last two samples' ZARU flags (7, 8: a point sample's ZARU comes two late)
+        self.lever_mem = np.zeros(9)
         #: whether an NHC or odometer update was scheduled yet (the reported covariance)
         self.body_aided = False
         self.report_second_order = bool(report_second_order)

@@ -271,6 +271,62 @@ def test_monte_carlo_innovations_of_every_measurement_type_are_white(monte_carlo
     assert abs(w["correlation"]) < w["bound"], (name, w)
 
 
+def _standstill_runs(runs=32, n=1200, every=16, sigma_zupt=1e-4):
+    """Seeded runs of a car standing still, its IMU errors the filter's model.
+
+    MODEL with a quieter accelerometer, so that the tilt's random walk drives the velocity.
+
+    Interval-mean samples, a ZARU at every sample, a tight ZUPT every ``every``-th; returns
+    each run's ZUPT innovations normalised by their sigma, (m, 3) north, east, down.
+    """
+    t = np.arange(1, n + 1) * DT
+    g_true, a_true = _true_samples(n, profile=lambda tk: (0.0 * tk, 0.0 * tk, 0.0 * tk))
+    q0 = attitude.quat_from_euler(0.0, 0.0, YAW0)
+    truth = sd.integrate(t, g_true, a_true, LAT, LON, ALT, [0, 0, 0], q0, t0=0.0)
+    model = dataclasses.replace(MODEL, accel_noise_density_m_s2_rthz=(3e-4,) * 3)
+    noise = es.FilterNoise.from_error_model(model)
+    sig_g = np.sqrt(noise.q_g / DT)  # one interval mean's gyro noise
+    P0 = SIG0.covariance(YAW0)
+    zupt = np.zeros(n, bool)
+    zupt[every - 1 :: every] = True
+    out = []
+    for seed in range(runs):
+        rng = np.random.default_rng(500 + seed)
+        b_g = rng.normal(0, np.sqrt(np.diag(P0)[12:15]))
+        b_a = rng.normal(0, np.sqrt(np.diag(P0)[9:12]))
+        gyro = g_true + b_g + rng.normal(0, 1, (n, 3)) * sig_g
+        accel = a_true + b_a + rng.normal(0, 1, (n, 3)) * np.sqrt(noise.q_a / DT)
+        dx0 = np.r_[rng.multivariate_normal(np.zeros(9), P0[:9, :9]), np.zeros(6)]
+        x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
+        s = ms.Schedule(
+            n, vel_flag=zupt, vel_z=truth.v_n[1:] + rng.normal(0, sigma_zupt, (n, 3)),
+            vel_sigma=np.full((n, 3), sigma_zupt), zaru_flag=np.ones(n, bool),
+            zaru_sigma=sig_g, gyro_sigma=sig_g,
+        )  # fmt: skip
+        flt = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free")
+        res = flt.run(t, gyro, accel, s)
+        sel = res.upd_type == ms.TYPE_NAMES.index("velocity")
+        out.append(res.upd_y[sel] / res.upd_sigma[sel])
+    return out
+
+
+def test_a_zaru_carries_its_noise_s_covariance_with_the_attitude():
+    # A ZARU measures the gyro sample that the attitude has just integrated: its noise is
+    # the tilt's last increment. Taken as independent (the covariance zeroed), the filter
+    # predicts more horizontal velocity drift between two tight ZUPTs than the standing
+    # INS has: here (ZUPTs from the third on) y^2/S north / east / down 0.89 / 0.92 / 1.06
+    # against a band of 0.91-1.09; with it (ins.errorstate.filter_loop, cx_zaru) 1.05 /
+    # 1.07 / 1.06, and white (lag-1 -0.02 / -0.00 / +0.02 within 0.07).
+    runs = _standstill_runs()
+    z = np.vstack([r[2:] for r in runs])
+    m = z.shape[0]
+    lo, hi = chi2.ppf([0.001, 0.999], m) / m
+    assert np.all((np.mean(z**2, axis=0) > lo) & (np.mean(z**2, axis=0) < hi)), np.mean(z**2, 0)
+    pairs = np.vstack([np.stack([r[2:-1], r[3:]], axis=1) for r in runs])  # (p, 2, 3)
+    rho = np.sum(pairs[:, 0] * pairs[:, 1], axis=0) / np.sum(pairs[:, 0] ** 2, axis=0)
+    assert np.all(np.abs(rho) < 3.29 / np.sqrt(pairs.shape[0])), rho
+
+
 def _odometer_log(y, t=None, nis=None):
     u = len(y)
     t = np.arange(u) * 0.05 if t is None else t

@@ -234,12 +234,37 @@ def test_schmidt_update_without_consider_block_is_the_joseph_update(m):
     dx2, P2, S2, pxc = np.zeros(15), P.copy(), np.empty((m, m)), np.zeros((15, nc))
     dc, est = np.zeros(nc), np.zeros(nc)
     nis2 = es.schmidt_update(
-        dx2, dc, P2, pxc, np.eye(nc), y, H, np.zeros((m, nc)), R, S2, np.ones(15), est
+        dx2, dc, P2, pxc, np.eye(nc), y, H, np.zeros((m, nc)), R, S2, np.ones(15), est,
+        np.zeros((15, m)),
     )
     assert nis2 == pytest.approx(nis1, rel=1e-10)
     assert np.allclose(dx2, dx1, rtol=1e-9, atol=1e-14)
     assert np.allclose(P2, P1, rtol=1e-9, atol=1e-14)
     assert not pxc.any()
+
+
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_schmidt_update_with_noise_correlated_to_the_state_is_the_augmented_update(m):
+    # Oracle: the measurement noise v as states of their own, cov(x, v) = cxv, measured
+    # exactly (y = H x + v): S = H P H^T + H cxv + cxv^T H^T + R, K = (P H^T + cxv) S^-1.
+    rng = np.random.default_rng(40 + m)
+    Pa = _spd(rng, 15 + m) * 1e-3
+    P, cxv, R = Pa[:15, :15].copy(), Pa[:15, 15:].copy(), Pa[15:, 15:].copy()
+    H, y = rng.normal(size=(m, 15)), rng.normal(size=m)
+    Ha = np.hstack([H, np.eye(m)])
+    S = Ha @ Pa @ Ha.T
+    K = Pa @ Ha.T @ np.linalg.inv(S)
+    Pa_new = Pa - K @ S @ K.T
+    nc = es.N_CONSIDER
+    dx, dc, S_out, pxc = np.zeros(15), np.zeros(nc), np.empty((m, m)), np.zeros((15, nc))
+    nis = es.schmidt_update(
+        dx, dc, P, pxc, np.eye(nc), y, H, np.zeros((m, nc)), R, S_out, np.ones(15),
+        np.zeros(nc), cxv,
+    )  # fmt: skip
+    assert nis == pytest.approx(float(y @ np.linalg.solve(S, y)), rel=1e-9)
+    assert np.allclose(S_out, S, rtol=1e-10)
+    assert np.allclose(dx, (K @ y)[:15], rtol=1e-9, atol=1e-15)
+    assert np.allclose(P, Pa_new[:15, :15], rtol=1e-8, atol=1e-15)
 
 
 @pytest.mark.parametrize("m", [1, 2, 3])
@@ -269,7 +294,7 @@ def test_schmidt_update_is_the_augmented_update_with_the_gains_masked(m, estimat
     A = np.eye(15 + nc) - K @ Ha
     Pa_new = A @ Pa @ A.T + K @ R @ K.T
     dx, dc, S_out = np.zeros(15), np.zeros(nc), np.empty((m, m))
-    nis = es.schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S_out, keep, est)
+    nis = es.schmidt_update(dx, dc, P, pxc, Pcc, y, H, hc, R, S_out, keep, est, np.zeros((15, m)))
     assert nis == pytest.approx(float(y @ np.linalg.solve(S, y)), rel=1e-9)
     assert np.allclose(S_out, S, rtol=1e-10)
     assert np.allclose(dx, (K @ y)[:15], rtol=1e-9, atol=1e-15)
