@@ -13,10 +13,11 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 3.08 / 2.38 / 2.77 (position, velocity, attitude; 3 expected), 94 / 64 / 100 % of
-the epochs in band; NIS means ZUPT 3.04 (3), ZARU 2.86 (3), NHC 1.22 (2), odometer 1.08 (1),
-79 / 95 / 34 / 92 % in band (this module's 99 % band: velocity NEES 79 %, NIS ZUPT 92, NHC
-53, odometer 98 %). The odometer's zero readings amid zero readings are left out since
+NEES means 3.09 / 2.37 / 2.77 (position, velocity, attitude; 3 expected), 95 / 64 / 100 % of
+the epochs in band; NIS means ZUPT 2.99 (3), ZARU 2.84 (3), NHC 1.22 (2), odometer 1.08 (1),
+88 / 94 / 34 / 92 % in band (this module's 99 % band: velocity NEES 78 %, NIS ZUPT 97, NHC
+53, odometer 98 %); before the ZARU carried its noise's covariance with the attitude
+(``ins.errorstate.filter_loop``) the ZUPT read 79 % (99 %: 92 %). The odometer's zero readings amid zero readings are left out since
 ``AidConfig.odo_zero_run``: with them, ZUPT 73 % and odometer 87 % (99 %: 86 and 92 %).
 A NIS epoch is a time at which every seed has a fresh update of the type
 (``bench.montecarlo.nis_epochs``). Paired by their index instead, the k-th ZUPT of one
