@@ -17,8 +17,9 @@ NEES means 3.09 / 2.37 / 2.77 (position, velocity, attitude; 3 expected), 95 / 6
 the epochs in band; NIS means ZUPT 2.99 (3), ZARU 2.84 (3), NHC 1.22 (2), odometer 1.08 (1),
 88 / 94 / 34 / 92 % in band (this module's 99 % band: velocity NEES 78 %, NIS ZUPT 97, NHC
 53, odometer 98 %); before the ZARU carried its noise's covariance with the attitude
-(``ins.errorstate.filter_loop``) the ZUPT read 79 % (99 %: 92 %). The odometer's zero readings amid zero readings are left out since
-``AidConfig.odo_zero_run``: with them, ZUPT 73 % and odometer 87 % (99 %: 86 and 92 %).
+(``ins.errorstate.filter_loop``) the ZUPT read 79 % (99 %: 92 %). The odometer's zero
+readings amid zero readings are left out since ``AidConfig.odo_zero_run``: with them,
+ZUPT 73 % and odometer 87 % (99 %: 86 and 92 %).
 A NIS epoch is a time at which every seed has a fresh update of the type
 (``bench.montecarlo.nis_epochs``). Paired by their index instead, the k-th ZUPT of one
 seed met the k-th of another in a different stop, and the ZUPT read 84 % (99 %: 93 %):
