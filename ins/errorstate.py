@@ -1112,7 +1112,9 @@ class ErrorStateFilter:
         d = np.diff(np.r_[self.t, t])
         if np.any(d[1:] <= 0) or (d.size and (d[0] < 0 if first_point else d[0] <= 0)):
             raise ValueError("run: time stamps must increase strictly from t0")
-        m = schedule.count()
+        # log rows: the scheduled updates, and the previous chunk's last two ZARUs, which
+        # a point sample's ZARU applies two samples late (filter_loop)
+        m = schedule.count() + 2
         out_x, out_b, out_s = np.empty((n, 10)), np.empty((n, 6)), np.empty((n, N_STATES))
         out_P = np.empty((n if record_cov else 0, N_STATES, N_STATES))
         lk, lt = np.empty(m, np.int64), np.empty(m, np.int64)

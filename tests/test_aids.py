@@ -327,6 +327,44 @@ def test_a_zaru_carries_its_noise_s_covariance_with_the_attitude():
     assert np.all(np.abs(rho) < 3.29 / np.sqrt(pairs.shape[0])), rho
 
 
+@pytest.mark.parametrize("kind", ["interval_mean", "point"])
+def test_a_run_in_chunks_is_the_run_in_one(kind):
+    # The filter keeps what crosses a chunk (the last gyro samples, and a point sample's
+    # ZARU, which comes two samples late) in its own memory: any chunking, the same bits.
+    rng = np.random.default_rng(3)
+    n = 300
+    t = np.arange(1, n + 1) * DT
+    g_true, a_true = _true_samples(n, profile=lambda tk: (0.0 * tk, 0.0 * tk, 0.0 * tk))
+    gyro = g_true + rng.normal(0, 2e-3, (n, 3))
+    accel = a_true + rng.normal(0, 1e-2, (n, 3))
+    still = np.ones(n, bool)
+    still[100:140] = False  # ZARUs stop and start again
+    s = ms.Schedule(
+        n, vel_flag=still & (np.arange(n) % 8 == 7), vel_z=np.zeros((n, 3)),
+        vel_sigma=np.full((n, 3), 1e-3), zaru_flag=still, zaru_sigma=np.full(3, 2e-3),
+        gyro_sigma=np.full(3, 2e-3),
+    )  # fmt: skip
+    noise = es.FilterNoise.from_error_model(MODEL)
+    x0 = sd.integrate(t[:1], g_true[:1], a_true[:1], LAT, LON, ALT, [0, 0, 0],
+                      attitude.quat_from_euler(0.0, 0.0, YAW0), t0=0.0).states[0]  # fmt: skip
+
+    def new():
+        return es.ErrorStateFilter(x0, SIG0.covariance(YAW0), noise, t0=0.0, kind=kind)
+
+    whole = new().run(t, gyro, accel, s, record_cov=True)
+    f = new()
+    parts = [f.run(t[a:b], gyro[a:b], accel[a:b], s.slice(a, b), record_cov=True)
+             for a, b in ((0, 7), (7, 8), (8, 101), (101, 150), (150, n))]  # fmt: skip
+    assert np.array_equal(np.vstack([p.x for p in parts]), whole.x)
+    assert np.array_equal(np.vstack([p.P for p in parts]), whole.P)
+    zaru = ms.TYPE_NAMES.index("zaru")
+    assert np.array_equal(np.concatenate([p.upd_t for p in parts]), whole.upd_t)
+    assert np.array_equal(np.concatenate([p.upd_y for p in parts]), whole.upd_y, equal_nan=True)
+    if kind == "point":  # two late: the first at the third sample, and two after a run ends
+        k = np.flatnonzero(whole.upd_type == zaru)
+        assert np.isclose(whole.upd_t[k[0]], t[2]) and np.any(np.isclose(whole.upd_t[k], t[101]))
+
+
 def _odometer_log(y, t=None, nis=None):
     u = len(y)
     t = np.arange(u) * 0.05 if t is None else t
