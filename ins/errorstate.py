@@ -738,10 +738,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         if do_zaru or nhc_flag[k] or odo_flag[k] or gnss_flag[k] or mark_flag[k]:
             dcm_jit(x, C)
         if do_zaru:
-            if kind == KIND_POINT:
-                zaru_model(x, C, bias, g_old, zaru_sigma, y3, H3, R3)
-            else:
-                zaru_model(x, C, bias, gyro[k], zaru_sigma, y3, H3, R3)
+            zaru_model(x, C, bias, g_old if kind == KIND_POINT else gyro[k], zaru_sigma, y3, H3, R3)
             # cov(psi, v): the sample's noise n turned the attitude by -C n dt, and the
             # ZARU's noise is -n (y = b^ + omega_ie - omega_m)
             for i in range(3):
@@ -1078,10 +1075,10 @@ class ErrorStateFilter:
         self.c_hat = np.zeros(N_CONSIDER)
         self.t = float(t0)
         self.n_seen = 0
-        #: for the lever-arm terms (filter_loop): the previous raw gyro sample (3), how many
-        #: samples were seen (0, 1, 2 = two or more) and the raw sample before that (3)
-        #: the loop's memory across chunks: the last two gyro samples (0:3, 4:7), how many
-        #: (3), the last two samples' ZARU flags (7, 8: a point sample's ZARU comes two late)
+        #: filter_loop's memory across chunks: the previous raw gyro sample (0:3), how many
+        #: samples were seen (3: 0, 1, 2 = two or more), the raw sample before that (4:7),
+        #: for the lever-arm terms and a point sample's ZARU, and the last two samples' ZARU
+        #: flags (7, 8: that ZARU comes two samples late)
         self.lever_mem = np.zeros(9)
         #: whether an NHC or odometer update was scheduled yet (the reported covariance)
         self.body_aided = False

@@ -271,6 +271,14 @@ def test_monte_carlo_innovations_of_every_measurement_type_are_white(monte_carlo
     assert abs(w["correlation"]) < w["bound"], (name, w)
 
 
+def _standing(n):
+    """Stamps (n,), true interval-mean samples (n, 3) and the truth of a car standing still."""
+    t = np.arange(1, n + 1) * DT
+    g_true, a_true = _true_samples(n, profile=lambda tk: (0.0 * tk, 0.0 * tk, 0.0 * tk))
+    q0 = attitude.quat_from_euler(0.0, 0.0, YAW0)
+    return t, g_true, a_true, sd.integrate(t, g_true, a_true, LAT, LON, ALT, [0, 0, 0], q0, t0=0.0)
+
+
 def _standstill_runs(runs=32, n=1200, every=16, sigma_zupt=1e-4):
     """Seeded runs of a car standing still, its IMU errors the filter's model.
 
@@ -279,10 +287,7 @@ def _standstill_runs(runs=32, n=1200, every=16, sigma_zupt=1e-4):
     Interval-mean samples, a ZARU at every sample, a tight ZUPT every ``every``-th; returns
     each run's ZUPT innovations normalised by their sigma, (m, 3) north, east, down.
     """
-    t = np.arange(1, n + 1) * DT
-    g_true, a_true = _true_samples(n, profile=lambda tk: (0.0 * tk, 0.0 * tk, 0.0 * tk))
-    q0 = attitude.quat_from_euler(0.0, 0.0, YAW0)
-    truth = sd.integrate(t, g_true, a_true, LAT, LON, ALT, [0, 0, 0], q0, t0=0.0)
+    t, g_true, a_true, truth = _standing(n)
     model = dataclasses.replace(MODEL, accel_noise_density_m_s2_rthz=(3e-4,) * 3)
     noise = es.FilterNoise.from_error_model(model)
     sig_g = np.sqrt(noise.q_g / DT)  # one interval mean's gyro noise
@@ -333,8 +338,7 @@ def test_a_run_in_chunks_is_the_run_in_one(kind):
     # ZARU, which comes two samples late) in its own memory: any chunking, the same bits.
     rng = np.random.default_rng(3)
     n = 300
-    t = np.arange(1, n + 1) * DT
-    g_true, a_true = _true_samples(n, profile=lambda tk: (0.0 * tk, 0.0 * tk, 0.0 * tk))
+    t, g_true, a_true, truth = _standing(n)
     gyro = g_true + rng.normal(0, 2e-3, (n, 3))
     accel = a_true + rng.normal(0, 1e-2, (n, 3))
     still = np.ones(n, bool)
@@ -345,11 +349,11 @@ def test_a_run_in_chunks_is_the_run_in_one(kind):
         gyro_sigma=np.full(3, 2e-3),
     )  # fmt: skip
     noise = es.FilterNoise.from_error_model(MODEL)
-    x0 = sd.integrate(t[:1], g_true[:1], a_true[:1], LAT, LON, ALT, [0, 0, 0],
-                      attitude.quat_from_euler(0.0, 0.0, YAW0), t0=0.0).states[0]  # fmt: skip
 
     def new():
-        return es.ErrorStateFilter(x0, SIG0.covariance(YAW0), noise, t0=0.0, kind=kind)
+        return es.ErrorStateFilter(
+            truth.states[0], SIG0.covariance(YAW0), noise, t0=0.0, kind=kind
+        )
 
     whole = new().run(t, gyro, accel, s, record_cov=True)
     f = new()
