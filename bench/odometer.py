@@ -93,6 +93,18 @@ def scale_sigma(config: OdometerConfig) -> float:
     return config.radius_error_rel / np.sqrt(len(config.wheels))
 
 
+def tick_sigma(config: OdometerConfig, wheel_radius_m: float) -> float:
+    """1-sigma (m) of the wheel-averaged distance's rounding at one reading.
+
+    One tick is ``2 pi r / N`` of distance and its rounding is uniform (variance 1/12
+    tick^2), averaged over k wheels: ``2 pi r / (N sqrt(12 k))``. A speed's quantisation is
+    the difference of two of them over the interval (:func:`speed_sigma`'s
+    ``sqrt(2) tick_sigma / T``).
+    """
+    k = len(config.wheels)
+    return float(2.0 * np.pi * wheel_radius_m / config.ticks_per_rev / np.sqrt(12.0 * k))
+
+
 def odometer_samples(
     t: ArrayLike, wheel_angle: ArrayLike, wheel_radius_m: float, config: OdometerConfig, seed: int
 ) -> OdometerSamples:
@@ -269,4 +281,7 @@ def emit(
 
     cfg = OdometerConfig() if config is None else config
     s = odometer_samples(truth.t, truth.wheel_angle, wheel_radius_m, cfg, seed)
-    return OdometerData(s.t, s.speed, s.sigma, s.lever_b, scale_sigma=scale_sigma(cfg))
+    return OdometerData(
+        s.t, s.speed, s.sigma, s.lever_b, scale_sigma=scale_sigma(cfg),
+        tick_sigma_m=tick_sigma(cfg, wheel_radius_m),
+    )

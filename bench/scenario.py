@@ -181,6 +181,13 @@ class NavConfig:
         "or a '+'-list of nhc_x, nhc_slip, odo_y, odo_turn",
     )
 
+    odometer_noise: str = param(
+        "ticks",
+        "the odometer speeds' noise model: ticks (the encoder's rounding, which neighbouring "
+        "readings share, estimated, and the tyres' rolling error as a Gauss-Markov error) "
+        "or white (the speed's sigma as white noise)",
+        choices=("ticks", "white"),
+    )
     second_order: str = param(
         "mean",
         "the NHC's and the odometer's second-order terms in the heading error: off (linear), "

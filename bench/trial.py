@@ -341,6 +341,14 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
             estimate_scale_factors=scenario.nav.estimate_scale_factors,
             estimate_aid_params=scenario.nav.estimate_aid_params,
             second_order=scenario.nav.second_order,
+            # With odometer_noise = "ticks": the rear wheels' speed less the rear axle's,
+            # beyond the slip (seeds 1-10, interval means above 0.3 m/s): 1.6 + 0.8 |v|
+            # mm/s rms, correlated as a damped oscillation (the bounce: 2.05 Hz, damping
+            # 0.65; lag 0.05 s 0.81, 0.1 s 0.56, 0.2 s 0.10), here a Gauss-Markov error
+            # with the low-frequency density of its first lobe (tau 0.11 s).
+            odo_noise=scenario.nav.odometer_noise,
+            odo_roll_sigma=(0.0016, 0.0008),
+            odo_roll_tau_s=0.11,
         )
     }
     from bench import gnss
@@ -392,7 +400,7 @@ VEHICLE_KEYS = (
     "nhc_sigma_m_s",
     "nhc_sigma_per_speed", "nhc_interval_s", "nhc_slip_s",
     "odo_slip_s", "estimate_scale_factors", "estimate_aid_params", "nhc_param_sigma",
-    "odo_param_sigma", "second_order",
+    "odo_param_sigma", "second_order", "odo_noise", "odo_roll_sigma", "odo_roll_tau_s",
 )  # fmt: skip
 
 

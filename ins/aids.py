@@ -41,6 +41,8 @@ from ins.strapdown import KINDS, NavSolution
 Array = NDArray[np.float64]
 
 AIDS = ("paper", "zupt", "nhc", "odo", "gnss", "mark")
+#: the odometer's noise models (AidConfig.odo_noise)
+ODO_NOISE = ("white", "ticks")
 
 
 def parse_aids(text: str) -> frozenset[str]:
@@ -173,6 +175,18 @@ class AidConfig:
     #: creep (mostly zero), not the tick quantisation its sigma describes (NIS 0.01-0.1 at
     #: the stops' edges, where the detector's centred window still sees the motion).
     odo_zero_run: int = 3
+    #: the odometer speeds' noise model (ODO_NOISE): ``white``, ``sigma`` as white noise;
+    #: ``ticks``, the tick rounding as what it is, a difference of two roundings that the
+    #: readings share with their neighbours (``OdometerData.tick_sigma_m``; estimated,
+    #: ins.consider.ODO_TICK), and the rolling error below as a Gauss-Markov error instead
+    #: of white; what ``sigma`` holds beyond both stays white.
+    odo_noise: str = "white"
+    #: with ``odo_noise = "ticks"``: the wheels' speed less the car's beyond the slip (the
+    #: tyres' rolling radius changes with the load), a first-order Gauss-Markov error of
+    #: 1-sigma ``a + b |v_x|`` (m/s and per m/s) and correlation time ``odo_roll_tau_s``
+    #: (0: none; ins.consider.ODO_ROLL)
+    odo_roll_sigma: tuple[float, float] = (0.0, 0.0)
+    odo_roll_tau_s: float = 0.0
     #: group delay of the IMU samples behind the aiding sensors, s (an anti-alias filter:
     #: the paper's 2nd-order 5 Hz Butterworth delays by sqrt(2)/(2 pi 5 Hz) = 45 ms); the
     #: odometer and GNSS measurements are applied this much later to meet the INS.
@@ -208,6 +222,11 @@ class OdometerData:
     #: 1-sigma relative scale error of the speeds (wheel radius), not in ``sigma``: a
     #: constant the filter does not estimate, added as consider noise on the position.
     scale_sigma: float = 0.0
+    #: 1-sigma rounding of the (wheel-averaged) distance at one reading, m (an encoder's
+    #: ``2 pi r / (N sqrt(12 k))`` for N ticks a revolution and k wheels): each speed's
+    #: rounding is the difference of two such, its part of ``sigma`` (``sqrt(2) tick_sigma_m
+    #: / T`` over the interval T). 0: ``sigma`` is taken as white (ins.consider.ODO_TICK).
+    tick_sigma_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -400,7 +419,44 @@ def build_schedule(
         s.odo_lever = np.asarray(odometer.lever_b, float)
         s.odo_mean = np.array([float(config.odo_interval_mean)])
         s.odo_slip = np.array([float(config.odo_slip_s)])
+        roll = np.asarray(config.odo_roll_sigma, float).reshape(-1)
+        tau = float(config.odo_roll_tau_s)
+        if roll.shape != (2,) or np.any(~(roll >= 0.0)):
+            raise ValueError(
+                f"odo_roll_sigma = {config.odo_roll_sigma!r}: expected two numbers >= 0"
+            )
+        if not tau >= 0.0:
+            raise ValueError(f"odo_roll_tau_s = {tau!r}: expected a number of seconds >= 0")
+        if config.odo_noise == "ticks" and tau > 0.0 and roll.any():
+            s.odo_roll = np.r_[roll, tau]
         s.odo_scale = np.array([float(odometer.scale_sigma)])
+        if config.odo_noise not in ODO_NOISE:
+            raise ValueError(
+                f"odo_noise = {config.odo_noise!r}: expected one of {', '.join(ODO_NOISE)}"
+            )
+        tick = float(getattr(odometer, "tick_sigma_m", 0.0))
+        if not tick >= 0.0:
+            raise ValueError(f"odometer tick_sigma_m = {tick!r}: expected a number >= 0")
+        if config.odo_noise == "ticks" and tick == 0.0:
+            raise ValueError(
+                "odo_noise = 'ticks': the odometer data has no tick_sigma_m (expected > 0)"
+            )
+        if config.odo_noise == "ticks":
+            # Each reading's interval, and whether the previous reading is applied too (at
+            # its own sample): then this speed's rounding shares that reading's.
+            tm = np.asarray(odometer.t, float).reshape(-1)
+            gaps = np.diff(tm)
+            gaps = np.r_[gaps[:1] if gaps.size else [dt], gaps]
+            idx = np.flatnonzero(kept)
+            applied = np.zeros(tm.size, bool)
+            applied[idx] = s.odo_flag[j]
+            at = np.full(tm.size, -1)
+            at[idx] = j
+            chain = np.zeros(tm.size, bool)
+            chain[1:] = applied[:-1] & (at[:-1] != at[1:]) & (at[:-1] >= 0)
+            s.odo_dt[j] = gaps[idx]
+            s.odo_chain[j] = chain[idx]
+            s.odo_tick = np.array([tick])
     if "gnss" in names and gnss is not None:
         kept, j = sample_index(t, np.asarray(gnss.t, float) + config.imu_delay_s, tol)
         s.gnss_flag[j] = True
@@ -907,11 +963,12 @@ def run(
 
 
 def write_odometer_csv(path, data: OdometerData) -> None:
-    """odometer.csv: ``t_s, speed_m_s, sigma_m_s``; lever arm and scale sigma in a comment."""
+    """odometer.csv: ``t_s, speed_m_s, sigma_m_s``; lever arm, scale and tick sigma in a comment."""
     _write_rows(
         path,
         f"# lever_b_m = {list(map(float, data.lever_b))}; "
-        f"scale_sigma = {float(data.scale_sigma)!r}",
+        f"scale_sigma = {float(data.scale_sigma)!r}; "
+        f"tick_sigma_m = {float(data.tick_sigma_m)!r}",
         ["t_s", "speed_m_s", "sigma_m_s"],
         np.column_stack([data.t, data.speed, np.broadcast_to(data.sigma, np.shape(data.t))]),
     )
@@ -922,8 +979,15 @@ def read_odometer_csv(path) -> OdometerData:
     lever, a = _read_rows(path, 3)
     with open(path, encoding="utf-8") as fh:
         first = fh.readline()
-    scale = float(first.split("scale_sigma =", 1)[1]) if "scale_sigma =" in first else 0.0
-    return OdometerData(a[:, 0], a[:, 1], a[:, 2], lever, scale_sigma=scale)
+    def key(name: str) -> float:
+        if f"{name} =" not in first:
+            return 0.0
+        return float(first.split(f"{name} =", 1)[1].split(";", 1)[0])
+
+    return OdometerData(
+        a[:, 0], a[:, 1], a[:, 2], lever, scale_sigma=key("scale_sigma"),
+        tick_sigma_m=key("tick_sigma_m"),
+    )
 
 
 def write_gnss_csv(path, data: GnssData) -> None:

@@ -66,14 +66,25 @@ Array = NDArray[np.float64]
 #: factor errors (x, y, z); 4-9 the gyro misalignments m_ij (axis i reads m_ij omega_j),
 #: (i, j) = (0,1), (0,2), (1,0), (1,2), (2,0), (2,1); 10-12 and 13-18 the same for the
 #: accelerometer (acting on the specific force less the gravity it reads at rest); 19-22
-#: the aid-model parameters (module docstring).
-N_CONSIDER = 23
+#: the aid-model parameters (module docstring); 23-25 the odometer's tick rounding and
+#: rolling radius (below).
+N_CONSIDER = 26
 #: consider indices of the NHC point's model: 19 its forward position error (m, the point
 #: at ``l + (c, 0, 0)``), 20 its slip coefficient error (s, ``v_y = (slip + c) w_z v_x``)
 NHC_POINT, NHC_SLIP = 19, 20
 #: the odometer's: 21 its point's lateral position error (m, at ``l + (0, c, 0)``), 22 a
 #: turn coefficient (s: it reads ``v_x + c w_z v_x``)
 ODO_POINT, ODO_TURN = 21, 22
+#: the odometer's tick rounding, m (``OdometerData.tick_sigma_m``): 23 that of the previous
+#: reading, 24 this reading's. A speed is the distance between two readings over their
+#: interval, ``(s_k + e_k - s_(k-1) - e_(k-1)) / T``: its rounding is a difference of two,
+#: the same ``e`` at the end of one interval and the start of the next, so the speeds' noise
+#: is correlated (lag 1: -0.5) and has no power at low frequency. Estimated (the augmented
+#: state): each odometer update takes 24 fresh, and 24 then becomes 23 for the next.
+ODO_TICK, ODO_TICK_NEXT = 23, 24
+#: the odometer's rolling-radius error, m/s (``AidConfig.odo_roll_sigma``): the wheels' speed
+#: less the car's, a Gauss-Markov error (the tyres' radius changes with the load), estimated.
+ODO_ROLL = 25
 _MIS_PAIRS = np.array([[0, 1], [0, 2], [1, 0], [1, 2], [2, 0], [2, 1]], dtype=np.int64)
 
 

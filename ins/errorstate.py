@@ -118,6 +118,9 @@ from ins.consider import (
     NHC_POINT,
     NHC_SLIP,
     ODO_POINT,
+    ODO_ROLL,
+    ODO_TICK,
+    ODO_TICK_NEXT,
     ODO_TURN,
     consider_propagate,
     consider_variances,
@@ -512,6 +515,72 @@ def _update_c(
     return nis
 
 
+@numba.njit(cache=True)
+def _fresh_parameter(pxc, Pcc, c_hat, c, var):
+    """Make parameter ``c`` a new one, independent of everything: estimate 0, variance ``var``."""
+    c_hat[c] = 0.0
+    for i in range(pxc.shape[0]):
+        pxc[i, c] = 0.0
+    for i in range(Pcc.shape[0]):
+        Pcc[c, i] = Pcc[i, c] = 0.0
+    Pcc[c, c] = var
+
+
+@numba.njit(cache=True)
+def _half_step_noise(C, q_a, q_g, dt, H, cxv, R):
+    """Set ``cxv`` (15, 1) and add to ``R`` (1, 1) the noise ``-H w / 2`` of a measurement.
+
+    ``w`` the step's process noise on the velocity and attitude errors, covariance
+    ``C diag(q) C^T dt`` (the accelerometers' ``q_a``, the gyros' ``q_g``), which the state
+    holds: ``cov(dx, v) = -Q H^T / 2``, ``var(v) = H Q H^T / 4``.
+    """
+    for i in range(N_STATES):
+        cxv[i, 0] = 0.0
+    hqh = 0.0
+    for base, q in ((DV, q_a), (PSI, q_g)):
+        for i in range(3):
+            s = 0.0
+            for j in range(3):
+                qij = 0.0
+                for m in range(3):
+                    qij += C[i, m] * q[m] * C[j, m]
+                s += qij * dt * H[0, base + j]
+            cxv[base + i, 0] = -0.5 * s
+            hqh += H[0, base + i] * s
+    R[0, 0] += 0.25 * hqh
+
+
+@numba.njit(cache=True)
+def _gauss_markov_parameter(pxc, Pcc, c_hat, c, r, var):
+    """Carry parameter ``c``, a first-order Gauss-Markov error, over ``r`` = dt / tau.
+
+    ``c <- phi c + w``, ``phi = exp(-r)``, ``var(w) = var (1 - phi^2)`` (``var`` the
+    stationary variance): its estimate and covariances shrink by ``phi``.
+    """
+    phi = math.exp(-r)
+    c_hat[c] *= phi
+    for i in range(pxc.shape[0]):
+        pxc[i, c] *= phi
+    for i in range(Pcc.shape[0]):
+        if i != c:
+            Pcc[c, i] *= phi
+            Pcc[i, c] *= phi
+    Pcc[c, c] = phi * phi * Pcc[c, c] + var * (1.0 - phi * phi)
+
+
+@numba.njit(cache=True)
+def _move_parameter(pxc, Pcc, c_hat, src, dst):
+    """Parameter ``dst`` becomes ``src`` (estimate, covariances), ``src`` is emptied."""
+    c_hat[dst] = c_hat[src]
+    for i in range(pxc.shape[0]):
+        pxc[i, dst] = pxc[i, src]
+    for i in range(Pcc.shape[0]):
+        Pcc[dst, i] = Pcc[src, i]
+        Pcc[i, dst] = Pcc[i, src]
+    Pcc[dst, dst] = Pcc[src, src]
+    _fresh_parameter(pxc, Pcc, c_hat, src, 0.0)
+
+
 @numba.njit(cache=True, inline="always")
 def _rate_less_estimates(u0, u1, u2, c_hat, w):
     """Set ``w = (I - E^) u`` for a bias-free rate ``u``; ``E^`` from ``c_hat`` 1-9."""
@@ -566,7 +635,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     vel_flag, vel_z, vel_sigma, zupt_oc, still_q_a, zaru_flag, zaru_sigma, rest_change,
     rest_var,
     nhc_flag, nhc_z, nhc_sigma, nhc_sigma_speed, nhc_lever, nhc_slip, gyro_sigma,
-    odo_flag, odo_z, odo_sigma, odo_lever, odo_mean, odo_scale, odo_slip, second_order,
+    odo_flag, odo_z, odo_sigma, odo_lever, odo_mean, odo_scale, odo_slip, odo_dt, odo_chain,
+    odo_tick, odo_roll, second_order,
     gnss_flag, gnss_lla,
     gnss_sigma,
     gnss_lever,
@@ -609,7 +679,11 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     fd = np.empty(3)
     lev_nhc = np.zeros(3)
     lev_odo = np.zeros(3)
-    consider = False
+    # The odometer's tick rounding (ins.consider.ODO_TICK): estimated, and correlated with
+    # the state once an update has used it, so the consider block must be propagated.
+    tick_var = odo_tick[0] * odo_tick[0]
+    roll_tau = odo_roll[2]
+    consider = tick_var > 0.0 or roll_tau > 0.0
     for c in range(Pcc.shape[0]):
         if Pcc[c, c] > 0.0:
             consider = True
@@ -623,14 +697,15 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     keep_still = np.ones(N_STATES)
     keep_still[PSI + 2] = 0.0
     nc = pxc.shape[1]
-    est_gyro = est_acc = False  # estimated gyro (1-9) or accelerometer (10-18) parameters
+    est_gyro = est_acc = est_any = False  # estimated gyro (1-9), accelerometer (10-18), any
     for c in range(nc):
         if est[c] != 0.0:
             est_gyro = est_gyro or c < 10
-            est_acc = est_acc or c >= 10
+            est_acc = est_acc or 10 <= c < 19
+            est_any = True
     A_c = np.empty((N_STATES, nc))
     # Pcc changes only when a parameter is estimated: save it (for the gate) only then.
-    save = (P_save, np.empty_like(pxc), np.empty((nc if est_gyro or est_acc else 0, nc)))
+    save = (P_save, np.empty_like(pxc), np.empty((nc if est_any else 0, nc)))
     dc = np.zeros(nc)
     hc3, hc2 = np.zeros((3, nc)), np.zeros((2, nc))
     hc_odo = np.zeros((1, nc))
@@ -642,7 +717,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     s1 = np.empty(1)
     s2 = np.empty(2)
     n_log = 0
-    fwd_prev = np.nan  # forward speed at the odometer point after the previous sample
+    fwd_prev = lever_mem[10]  # forward speed at the odometer point after the previous sample
     # Lever-arm terms omega x l need the rate at the state's time: a point sample is that
     # rate; an interval mean is the rate half a sample earlier, so extrapolate it to the
     # interval's end, w(t_k) = 1.5 w_k - 0.5 w_(k-1) (its white noise grows by sqrt(2.5)).
@@ -652,6 +727,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     wjac = np.empty(3)
     wtmp = np.empty(3)
     lever_sigma = gyro_sigma.copy()
+    wodo = np.empty(3)  # the odometer interval's mean rate (the tick model)
+    odo_rate_sigma = gyro_sigma.copy() * (1.0 if kind != KIND_POINT else math.sqrt(0.5))
     v_so = np.empty(3)
     P_so = np.empty((3, 3))
     Q_so = np.zeros((3, 3))
@@ -717,6 +794,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                     pxc[2, c] = pxc[5, c] = 0.0
             if consider:
                 consider_propagate(P, F, pxc, Pcc, C, w, fd, dt, _PATTERN, A_c)
+            if roll_tau > 0.0:
+                v_x = abs(C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5])
+                sig = odo_roll[0] + odo_roll[1] * v_x
+                _gauss_markov_parameter(pxc, Pcc, c_hat, ODO_ROLL, dt / roll_tau, sig * sig)
         t_prev = t[k]
         if rest_change[k]:
             for i in range(6):
@@ -786,10 +867,29 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             lev_odo[0] = odo_lever[0]
             lev_odo[1] = odo_lever[1] + c_hat[ODO_POINT]
             lev_odo[2] = odo_lever[2]
-            body_velocity_model(x, C, bias, wlev, lev_odo, rows_odo, z1, s1, y1, H1, R1)
-            add_lever_gyro_noise(R1, rows_odo, lev_odo, lever_sigma)
-            fwd_now = y1[0] + z1[0]
-            if not math.isnan(fwd_prev):
+            if tick_var > 0.0:
+                # The speed is the mean over the interval, so is its lever term: the
+                # interval's mean rate (an interval-mean sample; a point sample's mean
+                # with the one before), whose noise the attitude has just integrated.
+                for i in range(3):
+                    g1 = lever_mem[4 + i] if lever_mem[3] > 1.0 else gyro[k, i]
+                    wodo[i] = gyro[k, i] if kind != KIND_POINT else 0.5 * (gyro[k, i] + g1)
+                if est_gyro:
+                    compensate_rate(wodo, bias, c_hat, wtmp)
+                    for i in range(3):
+                        wodo[i] = wtmp[i] + bias[3 + i]
+                body_velocity_model(x, C, bias, wodo, lev_odo, rows_odo, z1, s1, y1, H1, R1)
+                add_lever_gyro_noise(R1, rows_odo, lev_odo, odo_rate_sigma)
+                fwd_now = y1[0] + z1[0]
+                body_now = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
+                if not math.isnan(lever_mem[11]):
+                    y1[0] = 0.5 * (body_now + lever_mem[11]) + (fwd_now - body_now) - z1[0]
+                    y1[0] += odo_slip[0] * (body_now - lever_mem[11]) / dt
+            else:
+                body_velocity_model(x, C, bias, wlev, lev_odo, rows_odo, z1, s1, y1, H1, R1)
+                add_lever_gyro_noise(R1, rows_odo, lev_odo, lever_sigma)
+                fwd_now = y1[0] + z1[0]
+            if tick_var == 0.0 and not math.isnan(fwd_prev):
                 if odo_mean[0] > 0.0:
                     # The speed is the interval mean: predict it by the mean of the end speeds.
                     y1[0] = 0.5 * (fwd_now + fwd_prev) - z1[0]
@@ -806,10 +906,54 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             lever_consider_columns(H1, wjac, hc_odo)
             hc_odo[0, ODO_POINT] = wjac[2]  # the odometer point's model, likewise
             hc_odo[0, ODO_TURN] = -wjac[2] * fwd_now
+            if tick_var > 0.0:
+                # The speed is (distance + e_k - e_prev) / T: e_prev is the previous
+                # reading's rounding if that was applied (lever_mem[9]), else a fresh one;
+                # e_k is fresh. The white part of the speed's sigma is what the two and the
+                # rolling error (a Gauss-Markov state, its 1-sigma sig_roll) leave of it.
+                T = odo_dt[k]
+                if not (odo_chain[k] > 0.0 and lever_mem[9] > 0.0):
+                    _fresh_parameter(pxc, Pcc, c_hat, ODO_TICK, tick_var)
+                _fresh_parameter(pxc, Pcc, c_hat, ODO_TICK_NEXT, tick_var)
+                y1[0] += (c_hat[ODO_TICK_NEXT] - c_hat[ODO_TICK]) / T
+                hc_odo[0, ODO_TICK] = 1.0 / T
+                hc_odo[0, ODO_TICK_NEXT] = -1.0 / T
+                white = odo_sigma[k] * odo_sigma[k] - 2.0 * tick_var / (T * T)
+                if not math.isnan(lever_mem[11]):
+                    # The interval mean's earlier end speed is the state before this step,
+                    # which lacks the step's process noise w (cov Qd: C q C^T dt for dv and
+                    # psi): y = H dx - H w / 2, noise correlated with the state.
+                    _half_step_noise(C, q_a_k, q_g, dt, H1, cx1, R1)
+                    # and its error is dx - F dx dt before the noise: H (I - F dt / 2)
+                    for j in range(N_STATES):
+                        hf = 0.0
+                        for i in range(N_STATES):
+                            hf += H1[0, i] * F[i, j]
+                        A[0, j] = hf
+                    for j in range(N_STATES):
+                        H1[0, j] -= 0.5 * dt * A[0, j]
+                if kind != KIND_POINT:
+                    # the lever term's rate noise n turned the attitude by -C n dt
+                    for i in range(3):
+                        cx1[PSI + i, 0] -= dt * (
+                            C[i, 1] * odo_rate_sigma[1] ** 2 * lev_odo[2]
+                            - C[i, 2] * odo_rate_sigma[2] ** 2 * lev_odo[1]
+                        )
+                if roll_tau > 0.0:  # the wheels' speed less the car's: z = ... + roll
+                    y1[0] += c_hat[ODO_ROLL]
+                    hc_odo[0, ODO_ROLL] = -1.0
+                    sig_roll = odo_roll[0] + odo_roll[1] * abs(fwd_now)
+                    white -= sig_roll * sig_roll
+                R1[0, 0] += max(white, 0.0) - odo_sigma[k] * odo_sigma[k]
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y1, H1, hc_odo, R1, S1, gate, vertical, save,
                 keep_all, est, change, cx1,
             )
+            if tick_var > 0.0:
+                cx1[:, :] = 0.0
+                lever_mem[9] = 1.0 if nis >= 0.0 else 0.0
+                if nis >= 0.0:  # this reading's rounding is the next one's e_prev
+                    _move_parameter(pxc, Pcc, c_hat, ODO_TICK_NEXT, ODO_TICK)
             n_log = _log(
                 k, ODOMETER, y1, S1, nis, change, n_log, log_k, log_type, log_y, log_s,
                 log_nis, log_dx,
@@ -836,6 +980,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 k, MARK, y3, S3, nis, change, n_log, log_k, log_type, log_y, log_s,
                 log_nis, log_dx,
             )
+        if tick_var > 0.0:  # the forward speed at the odometer point less its lever term
+            dcm_jit(x, C)
+            lever_mem[11] = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
         if odo_mean[0] > 0.0 or odo_slip[0] != 0.0:
             dcm_jit(x, C)
             w1, w2 = wlev[1] - bias[4], wlev[2] - bias[5]
@@ -858,6 +1005,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             for i in range(3):
                 for j in range(3):
                     out_P[k, DV + i, DV + j] += Q_so[i, j]
+    lever_mem[10] = fwd_prev
     return n_log
 
 
@@ -1078,8 +1226,12 @@ class ErrorStateFilter:
         #: filter_loop's memory across chunks: the previous raw gyro sample (0:3), how many
         #: samples were seen (3: 0, 1, 2 = two or more), the raw sample before that (4:7),
         #: for the lever-arm terms and a point sample's ZARU, and the last two samples' ZARU
-        #: flags (7, 8: that ZARU comes two samples late)
-        self.lever_mem = np.zeros(9)
+        #: flags (7, 8: that ZARU comes two samples late), whether the last odometer update
+        #: was applied (9: its tick rounding, ins.consider.ODO_TICK, is the next one's), the
+        #: forward speed at the odometer point after the previous sample (10; 11: less its
+        #: lever term, the tick model's; NaN before the first)
+        self.lever_mem = np.zeros(12)
+        self.lever_mem[10:] = np.nan
         #: whether an NHC or odometer update was scheduled yet (the reported covariance)
         self.body_aided = False
         self.report_second_order = bool(report_second_order)
@@ -1125,6 +1277,10 @@ class ErrorStateFilter:
             self.Pcc[ODO_POINT, ODO_POINT] = float(schedule.odo_param_sigma[0]) ** 2
             self.Pcc[ODO_TURN, ODO_TURN] = float(schedule.odo_param_sigma[1]) ** 2
         self.Pcc[0, 0] = float(schedule.odo_scale[0]) ** 2  # this block's odometer
+        if float(schedule.odo_tick[0]) > 0.0:  # its tick rounding: the augmented state
+            self.est[ODO_TICK] = self.est[ODO_TICK_NEXT] = 1.0
+        if float(schedule.odo_roll[2]) > 0.0:  # its rolling-radius error, likewise
+            self.est[ODO_ROLL] = 1.0
         self.body_aided = self.body_aided or bool(
             np.any(schedule.nhc_flag) or np.any(schedule.odo_flag)
         )

@@ -534,9 +534,14 @@ class Schedule:
     gyro sample (it reaches NHC and odometer through their lever arms), ``odo_scale`` (1,)
     the 1-sigma relative scale error of the odometer (consider noise on the position),
     ``odo_slip`` (1,) s the driven wheels' longitudinal slip per forward acceleration (the
-    odometer reads ``v_x + slip * a_x``), ``second_order`` (2,) the weights of the NHC's
-    and the odometer's second-order mean and variance (:func:`body_velocity_second_order`;
-    zeros: the linear model), ``mark_lla``
+    odometer reads ``v_x + slip * a_x``), ``odo_tick`` (1,) m the 1-sigma rounding of the
+    odometer's distance at one reading (0: its speeds' noise is white; ins.consider.ODO_TICK)
+    with ``odo_dt`` (n,) s each reading's interval and ``odo_chain`` (n,) 1 where the
+    previous reading is scheduled too (its rounding is this one's), ``odo_roll`` (3,) the
+    odometer's rolling-radius error, a Gauss-Markov error of 1-sigma ``a + b |v_x|`` m/s and
+    correlation time s (a, b, tau; tau 0: none; ins.consider.ODO_ROLL), ``second_order``
+    (2,) the weights of the NHC's and the odometer's second-order mean and variance
+    (:func:`body_velocity_second_order`; zeros: the linear model), ``mark_lla``
     (3,), ``mark_sigma`` (3,) m. ``gate`` (4,) rejects an update whose NIS exceeds
     ``gate[dim]`` (inf: never).
     """
@@ -567,6 +572,10 @@ class Schedule:
     odo_mean: Array = _FILLED
     odo_scale: Array = _FILLED
     odo_slip: Array = _FILLED
+    odo_dt: Array = _FILLED
+    odo_chain: Array = _FILLED
+    odo_tick: Array = _FILLED
+    odo_roll: Array = _FILLED
     second_order: Array = _FILLED
     gnss_flag: Array = _FILLED
     gnss_lla: Array = _FILLED
@@ -582,7 +591,8 @@ class Schedule:
         "vel_flag": (), "vel_z": (3,), "vel_sigma": (3,), "still_q_a": (3,), "zaru_flag": (),
         "rest_change": (),
         "nhc_flag": (), "nhc_z": (2,),
-        "odo_flag": (), "odo_z": (), "odo_sigma": (), "gnss_flag": (), "gnss_lla": (3,),
+        "odo_flag": (), "odo_z": (), "odo_sigma": (), "odo_dt": (), "odo_chain": (),
+        "gnss_flag": (), "gnss_lla": (3,),
         "gnss_sigma": (3,), "mark_flag": (),
     }  # fmt: skip
     _CONSTANT = {
@@ -592,7 +602,7 @@ class Schedule:
         "nhc_slip": (1, 0.0), "nhc_param_sigma": (2, 0.0), "odo_param_sigma": (2, 0.0),
         "gyro_sigma": (3, 0.0),
         "odo_lever": (3, 0.0), "odo_mean": (1, 0.0), "odo_scale": (1, 0.0),
-        "odo_slip": (1, 0.0), "second_order": (2, 0.0),
+        "odo_slip": (1, 0.0), "odo_tick": (1, 0.0), "odo_roll": (3, 0.0), "second_order": (2, 0.0),
         "gnss_lever": (3, 0.0), "mark_lla": (3, 0.0),
         "mark_sigma": (3, 0.05), "mark_lever": (3, 0.0), "gate": (4, np.inf),
     }  # fmt: skip
@@ -643,7 +653,8 @@ class Schedule:
             self.nhc_slip,
             self.gyro_sigma, self.odo_flag, self.odo_z,
             self.odo_sigma, self.odo_lever, self.odo_mean, self.odo_scale, self.odo_slip,
-            self.second_order, self.gnss_flag,
+            self.odo_dt, self.odo_chain, self.odo_tick, self.odo_roll, self.second_order,
+            self.gnss_flag,
             self.gnss_lla, self.gnss_sigma, self.gnss_lever, self.mark_flag, self.mark_lla,
             self.mark_sigma,
             self.mark_lever, self.gate,

@@ -189,7 +189,9 @@ def _errors(xh, bh, truth_states, truth_bias):
     return dx
 
 
-def _run_once(drive, seed):
+def _run_once(drive, seed, tweak=None):
+    """One seeded run on the filter's own IMU model; ``tweak(schedule, meas, rng)`` may
+    change the schedule (its measurements) before the run."""
     t, gyro_true, accel_true, truth, still = drive
     n = t.size
     rng = np.random.default_rng(seed)
@@ -206,10 +208,13 @@ def _run_once(drive, seed):
     gyro = gyro_true + b_g + rng.normal(0, 1, (n, 3)) * np.sqrt(noise.q_g / DT)
     accel = accel_true + b_a + rng.normal(0, 1, (n, 3)) * np.sqrt(noise.q_a / DT)
     meas = _measurements(truth, gyro_true, still, rng, SIG)
+    schedule = _schedule(still, meas, n)
+    if tweak is not None:
+        tweak(schedule, meas, rng)
     dx0 = np.r_[rng.multivariate_normal(np.zeros(9), P0[:9, :9]), np.zeros(6)]
     x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
     flt = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free")
-    out = flt.run(t, gyro, accel, _schedule(still, meas, n), record_cov=True)
+    out = flt.run(t, gyro, accel, schedule, record_cov=True)
     err = _errors(
         out.x, out.bias, truth.states[1:], np.column_stack([np.tile(b_a, (n, 1)), bg[1:]])
     )
@@ -269,6 +274,121 @@ def test_monte_carlo_innovations_of_every_measurement_type_are_white(monte_carlo
     w = aids.lag1_correlation([log.lag1_sums(name) for log in logs], p=0.999)
     assert w["pairs"] > 100
     assert abs(w["correlation"]) < w["bound"], (name, w)
+
+
+# --- the odometer's tick rounding and rolling error (AidConfig.odo_noise = "ticks") ---
+
+TICK_M = 0.002  #: one encoder tick of distance: 1 tick a sample at 0.04 m/s
+ROLL = (0.005, 0.0, 0.3)  #: a rolling error of 5 mm/s, correlated over 0.3 s
+
+
+def _encoder(noise, roll_data=False, roll_model=False):
+    """A schedule tweak: odometer speeds as differences of a rounded distance.
+
+    The distance is the trapezoid of the odometer point's true speed at the stamps (what
+    an interval-mean odometer's filter model predicts); each reading's rounding is drawn
+    uniform over ``TICK_M``, independent of the others (the model's own: a real encoder's
+    are, where the distance between readings varies by a tick or more), so each speed is
+    the difference of two. ``roll_data`` adds a Gauss-Markov rolling error (``ROLL``) to
+    the speeds, ``roll_model`` tells the filter about it. ``noise`` is the filter's model:
+    ``white`` (sigma the speed's one-sample rounding) or ``ticks``.
+    """
+
+    def tweak(s, meas, rng):
+        speed = meas["odo"] - meas["odo_noise"]
+        dist = np.cumsum(0.5 * (speed + np.r_[0.0, speed[:-1]]) * DT)  # the car starts still
+        counted = dist + rng.uniform(-0.5, 0.5, dist.size) * TICK_M
+        s.odo_z[:] = np.diff(np.r_[rng.uniform(-0.5, 0.5) * TICK_M, counted]) / DT
+        if roll_data:
+            sig, _, tau = ROLL
+            phi = np.exp(-DT / tau)
+            r = np.empty(speed.size)
+            r[0] = rng.normal(0, sig)
+            for k in range(1, r.size):
+                r[k] = phi * r[k - 1] + np.sqrt(1 - phi**2) * sig * rng.normal()
+            s.odo_z[:] += r
+        s.odo_mean[:] = 1.0
+        # the gyro noise that the lever term (0.5 m up) carries: 1.1 mm/s, the size of
+        # the speed's information once the rounding is known
+        s.gyro_sigma[:] = aids.gyro_sample_sigma(MODEL, DT)
+        s.odo_sigma[:] = np.sqrt(2.0 / 12.0) * TICK_M / DT
+        if noise == "ticks":
+            s.odo_tick[:] = TICK_M / np.sqrt(12.0)
+            s.odo_dt[:] = DT
+            s.odo_chain[1:] = s.odo_flag[:-1]
+            if roll_model:
+                s.odo_roll[:] = ROLL
+        elif roll_model:
+            s.odo_sigma[:] = np.hypot(s.odo_sigma, ROLL[0])
+
+    return tweak
+
+
+@pytest.fixture(scope="module")
+def encoder_mc(drive):
+    variants = {
+        "white": _encoder("white"),
+        "ticks": _encoder("ticks"),
+        "roll": _encoder("ticks", roll_data=True, roll_model=True),
+        "roll_unmodelled": _encoder("ticks", roll_data=True),
+    }
+    return {k: [_run_once(drive, seed, f) for seed in range(12)] for k, f in variants.items()}
+
+
+def _odometer_whiteness(runs):
+    logs = [aids.InnovationLog(o.upd_t, o.upd_type, o.upd_y, o.upd_sigma, o.upd_nis,
+                               o.upd_change) for o, _ in runs]  # fmt: skip
+    return aids.lag1_correlation([log.lag1_sums("odometer") for log in logs], p=0.999)
+
+
+def _odometer_nis_band(runs):
+    code = ms.TYPE_NAMES.index("odometer")
+    nis = np.array([out.upd_nis[out.upd_type == code] for out, _ in runs])
+    return aids.nis_band_fraction(nis.T, 1, runs=nis.shape[0]), nis.mean()
+
+
+def test_an_encoder_s_speeds_are_differenced_rounding_which_the_tick_model_carries(
+    encoder_mc, drive
+):
+    # Each speed is the difference of two roundings, the one at the end of an interval the
+    # start of the next: as white noise its innovations alternate (lag-1 near -0.5); with
+    # the roundings as estimated states they are white and the NIS and NEES in their bands.
+    white = _odometer_whiteness(encoder_mc["white"])
+    assert white["correlation"] < -0.3, white
+    ticks = _odometer_whiteness(encoder_mc["ticks"])
+    assert abs(ticks["correlation"]) < ticks["bound"], ticks
+    frac, mean = _odometer_nis_band(encoder_mc["ticks"])
+    assert frac >= 0.9, (frac, mean)
+    for block in (slice(0, 3), slice(3, 6), slice(6, 9)):
+        frac, mean = _nees_band_fraction(encoder_mc["ticks"], block)
+        assert frac >= 0.9, (block, frac, mean)
+    # The rounding, known to a tick over any time, holds the speed: the sigma of the
+    # velocity along the car while moving falls well below the white model's, and the
+    # error with it (the white model's NEES along the car is 0.4 of 1: its sigma is too
+    # large).
+    moving = ~drive[4]
+    C = attitude.dcm_from_quat(drive[3].q_nb[1:])[moving]
+    sig = {}
+    for name in ("white", "ticks"):
+        var = [np.einsum("ki,kij,kj->k", C[:, :, 0], o.P[moving, 3:6, 3:6], C[:, :, 0])
+               for o, _ in encoder_mc[name]]  # fmt: skip
+        sig[name] = float(np.sqrt(np.median(var)))
+    assert sig["ticks"] < 0.7 * sig["white"], sig
+
+
+def test_a_rolling_error_is_carried_as_a_gauss_markov_error(encoder_mc):
+    # A correlated rolling error in the speeds: modelled, the innovations stay white and
+    # their NIS in band; left out, they are correlated and too large.
+    frac, mean = _odometer_nis_band(encoder_mc["roll"])
+    assert frac >= 0.9, (frac, mean)
+    w = _odometer_whiteness(encoder_mc["roll"])
+    assert abs(w["correlation"]) < w["bound"], w
+    frac, mean = _nees_band_fraction(encoder_mc["roll"], slice(3, 6))
+    assert frac >= 0.9, (frac, mean)
+    w = _odometer_whiteness(encoder_mc["roll_unmodelled"])
+    assert w["correlation"] > w["bound"], w
+    frac, mean = _odometer_nis_band(encoder_mc["roll_unmodelled"])
+    assert mean > 1.5, (frac, mean)
 
 
 def _standing(n):
@@ -332,10 +452,12 @@ def test_a_zaru_carries_its_noise_s_covariance_with_the_attitude():
     assert np.all(np.abs(rho) < 3.29 / np.sqrt(pairs.shape[0])), rho
 
 
+@pytest.mark.parametrize("odo", ["white", "ticks"])
 @pytest.mark.parametrize("kind", ["interval_mean", "point"])
-def test_a_run_in_chunks_is_the_run_in_one(kind):
-    # The filter keeps what crosses a chunk (the last gyro samples, and a point sample's
-    # ZARU, which comes two samples late) in its own memory: any chunking, the same bits.
+def test_a_run_in_chunks_is_the_run_in_one(kind, odo):
+    # The filter keeps what crosses a chunk (the last gyro samples, a point sample's ZARU,
+    # which comes two samples late, the odometer's last speed and tick rounding) in its own
+    # memory: any chunking, the same bits.
     rng = np.random.default_rng(3)
     n = 300
     t, g_true, a_true, truth = _standing(n)
@@ -346,8 +468,14 @@ def test_a_run_in_chunks_is_the_run_in_one(kind):
     s = ms.Schedule(
         n, vel_flag=still & (np.arange(n) % 8 == 7), vel_z=np.zeros((n, 3)),
         vel_sigma=np.full((n, 3), 1e-3), zaru_flag=still, zaru_sigma=np.full(3, 2e-3),
-        gyro_sigma=np.full(3, 2e-3),
+        gyro_sigma=np.full(3, 2e-3), odo_flag=~still, odo_z=rng.normal(0, 0.01, n),
+        odo_sigma=np.full(n, 0.01), odo_mean=1.0, odo_lever=ODO_LEVER,
     )  # fmt: skip
+    if odo == "ticks":
+        s.odo_tick[:] = 0.002
+        s.odo_dt[:] = DT
+        s.odo_chain[1:] = s.odo_flag[:-1]
+        s.odo_roll[:] = (0.003, 0.001, 0.2)
     noise = es.FilterNoise.from_error_model(MODEL)
 
     def new():
@@ -678,12 +806,12 @@ def test_run_nav_outputs(drive, tmp_path):
 def test_aiding_logs_round_trip(tmp_path):
     odo = aids.OdometerData(
         np.arange(5) * 0.05, np.linspace(0, 2, 5), np.full(5, 0.03), (-1.0, 0.0, 0.2),
-        scale_sigma=0.0035,
+        scale_sigma=0.0035, tick_sigma_m=3.75e-4,
     )
     aids.write_odometer_csv(tmp_path / "odometer.csv", odo)
     back = aids.read_odometer_csv(tmp_path / "odometer.csv")
     assert np.allclose(back.speed, odo.speed) and back.lever_b == odo.lever_b
-    assert back.scale_sigma == 0.0035
+    assert back.scale_sigma == 0.0035 and back.tick_sigma_m == 3.75e-4
     lla = np.column_stack([np.full(3, LAT), np.full(3, LON), [50.0, 51.0, 52.0]])
     fx = aids.GnssData(np.arange(3.0), lla, (1.0, 1.0, 2.0), (0.0, 0.0, -0.9))
     aids.write_gnss_csv(tmp_path / "gnss.csv", fx)
@@ -1318,3 +1446,37 @@ def test_zero_runs_marks_zero_readings_amid_zero_readings():
     for bad in (2, -1, 1.5, True):
         with pytest.raises(ValueError, match=f"odo_zero_run = {bad!r}: expected 0 or an odd"):
             aids.zero_runs(z, bad)
+
+
+def test_the_tick_model_chains_each_reading_to_the_applied_one_before_it():
+    # A speed's rounding is shared with the reading before it only where that one is
+    # applied too: readings left out (a zero amid zeros, a standstill's zeros) break the
+    # chain, and the next takes a fresh rounding.
+    n = 40
+    t = np.arange(1, n + 1) * DT
+    accel = np.tile([0.0, 0.0, -9.8], (n, 1)) + np.random.default_rng(0).normal(0, 1e-3, (n, 3))
+    speed = np.full(n, 1.0)
+    speed[10:15] = 0.0  # 11-13: zeros amid zeros, left out
+    still = np.zeros(n, bool)
+    still[25:30] = True
+    speed[25:30] = 0.0  # zeros at a standstill, left out
+    odo = aids.OdometerData(t, speed, np.full(n, 0.01), tick_sigma_m=4e-4)
+    cfg = aids.AidConfig(odo_noise="ticks", odo_roll_sigma=(0.002, 0.001), odo_roll_tau_s=0.1)
+    s, _ = aids.build_schedule("zupt+odo", t, np.zeros((n, 3)), accel, MODEL, standstill=still,
+                               odometer=odo, config=cfg)  # fmt: skip
+    applied = np.flatnonzero(s.odo_flag)
+    assert not s.odo_flag[11:14].any() and not s.odo_flag[25:30].any()
+    chained = s.odo_chain[applied] > 0
+    assert chained.tolist() == [k - 1 in set(applied) for k in applied]
+    assert not s.odo_chain[[0, 14, 30]].any() and s.odo_chain[[1, 10, 15, 31]].all()
+    assert np.allclose(s.odo_dt[applied], DT) and s.odo_tick[0] == 4e-4
+    assert s.odo_roll.tolist() == [0.002, 0.001, 0.1]
+    white, _ = aids.build_schedule("zupt+odo", t, np.zeros((n, 3)), accel, MODEL, standstill=still,
+                                   odometer=odo)  # fmt: skip
+    assert white.odo_tick[0] == 0.0 and not white.odo_roll.any()
+    with pytest.raises(ValueError, match="odo_noise = 'ticks': the odometer data has no tick"):
+        aids.build_schedule("zupt+odo", t, np.zeros((n, 3)), accel, MODEL, standstill=still,
+                            odometer=dataclasses.replace(odo, tick_sigma_m=0.0), config=cfg)
+    with pytest.raises(ValueError, match="odo_noise = 'dots': expected one of white, ticks"):
+        aids.build_schedule("zupt+odo", t, np.zeros((n, 3)), accel, MODEL, standstill=still,
+                            odometer=odo, config=aids.AidConfig(odo_noise="dots"))

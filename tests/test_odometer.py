@@ -128,3 +128,26 @@ def test_slip_fit_recovers_the_slip_per_forward_acceleration():
         assert abs(fit["scale_error"]) < 1e-3 and fit["rms_m_s"] < 2e-3
     assert DT / 2 > 0.1 * slip  # the two differ by more than the tolerance
     assert x[-1] > 60  # the run covers ground
+
+
+def test_each_reading_rounds_the_distance_by_the_tick_sigma():
+    # The speeds are differences of one rounded distance: counted up, they miss the true
+    # distance by the last reading's rounding less the first's (a constant), tick_sigma
+    # about their mean, and neighbouring speed errors share one rounding (lag-1 -1/2).
+    cfg = od.OdometerConfig(radius_error_rel=0.0)
+    t, ang = _wheels(lambda t: 3.0 + np.sin(0.5 * t), 120.0)
+    # the rear wheels turn apart (a car's turns), so their roundings are independent
+    ang[:, 3] *= 1.0 + 0.02 * np.sin(0.1 * t)
+    out = od.odometer_samples(t, ang, R, cfg, seed=5)
+    ang = np.column_stack([ang[:, 2:].mean(axis=1)] * 4)  # the averaged wheel
+    k = np.round(out.t / DT).astype(int)
+    missed = np.cumsum(out.speed) * 0.05 - (ang[k, 0] - ang[k[0] - 25, 0]) * R
+    sig = od.tick_sigma(cfg, R)
+    assert sig == pytest.approx(2 * np.pi * R / cfg.ticks_per_rev / np.sqrt(24.0))
+    assert np.std(missed) == pytest.approx(sig, rel=0.1)
+    err = out.speed - (ang[k, 0] - ang[k - 25, 0]) * R / 0.05
+    assert np.corrcoef(err[1:], err[:-1])[0, 1] == pytest.approx(-0.5, abs=0.05)
+    # the speed's white sigma is the same rounding, seen in one speed
+    assert od.speed_sigma(cfg, R, 0.0) == pytest.approx(np.sqrt(2.0) * sig / 0.05)
+    truth = type("T", (), {"t": t, "wheel_angle": ang})()
+    assert od.emit(truth, 1, cfg).tick_sigma_m == pytest.approx(sig)
