@@ -1312,7 +1312,9 @@ def bench_speed(n: int = 200_000, repeats: int = 3) -> dict[str, float]:
 
     A synthetic 20 Hz log of ``n`` samples: ``"propagate"`` runs strapdown and the full
     covariance propagation at every sample with no update; ``"nhc+odo"`` adds an NHC and
-    an odometer update at every sample. The first call compiles (or loads) the kernel.
+    an odometer update at every sample; ``"nhc+odo_ticks"`` takes the odometer's tick
+    rounding and rolling error as states (``AidConfig.odo_noise = "ticks"``, the bench's).
+    The first call compiles (or loads) the kernel.
     """
     import time
 
@@ -1332,6 +1334,11 @@ def bench_speed(n: int = 200_000, repeats: int = 3) -> dict[str, float]:
         "nhc+odo": Schedule(n, nhc_flag=np.ones(n, bool), odo_flag=np.ones(n, bool),
                             odo_z=np.zeros(n), odo_sigma=np.full(n, 0.05)),
     }  # fmt: skip
+    cases["nhc+odo_ticks"] = Schedule(
+        n, nhc_flag=np.ones(n, bool), odo_flag=np.ones(n, bool), odo_z=np.zeros(n),
+        odo_sigma=np.full(n, 0.05), odo_mean=1.0, odo_tick=3.76e-4, odo_dt=np.full(n, dt),
+        odo_chain=np.r_[0.0, np.ones(n - 1)], odo_roll=(0.0016, 0.0008, 0.11),
+    )  # fmt: skip
     ErrorStateFilter(x0, P0, noise, t0=0.0).run(
         t[:10], gyro[:10], accel[:10], cases["nhc+odo"].slice(0, 10)
     )

@@ -13,10 +13,12 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 3.09 / 2.37 / 2.77 (position, velocity, attitude; 3 expected), 95 / 64 / 100 % of
-the epochs in band; NIS means ZUPT 2.99 (3), ZARU 2.84 (3), NHC 1.22 (2), odometer 1.08 (1),
-88 / 94 / 34 / 92 % in band (this module's 99 % band: velocity NEES 78 %, NIS ZUPT 97, NHC
-53, odometer 98 %); before the ZARU carried its noise's covariance with the attitude
+NEES means 3.13 / 2.50 / 2.83 (position, velocity, attitude; 3 expected), 94 / 72 / 100 % of
+the epochs in band; NIS means ZUPT 3.01 (3), ZARU 2.84 (3), NHC 1.22 (2), odometer 1.09 (1),
+90 / 94 / 34 / 93 % in band (this module's 99 % band: velocity NEES 85 %, NIS ZUPT 97, NHC
+53, odometer 98 %); with the odometer's speeds as white noise (before its tick rounding
+became a state, ``AidConfig.odo_noise``) the velocity read 64 % (99 %: 78 %) and the ZUPT
+88 %; before the ZARU carried its noise's covariance with the attitude
 (``ins.errorstate.filter_loop``) the ZUPT read 79 % (99 %: 92 %). The odometer's zero
 readings amid zero readings are left out since ``AidConfig.odo_zero_run``: with them,
 ZUPT 73 % and odometer 87 % (99 %: 86 and 92 %).
