@@ -869,8 +869,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             lev_odo[2] = odo_lever[2]
             if tick_var > 0.0:
                 # The speed is the mean over the interval, so is its lever term: the
-                # interval's mean rate (an interval-mean sample; a point sample's mean
-                # with the one before), whose noise the attitude has just integrated.
+                # interval's mean rate (an interval-mean sample, whose noise the attitude
+                # has just integrated: carried below; a point sample's mean with the one
+                # before).
                 for i in range(3):
                     g1 = lever_mem[4 + i] if lever_mem[3] > 1.0 else gyro[k, i]
                     wodo[i] = gyro[k, i] if kind != KIND_POINT else 0.5 * (gyro[k, i] + g1)
@@ -1336,8 +1337,9 @@ def bench_speed(n: int = 200_000, repeats: int = 3) -> dict[str, float]:
     }  # fmt: skip
     cases["nhc+odo_ticks"] = Schedule(
         n, nhc_flag=np.ones(n, bool), odo_flag=np.ones(n, bool), odo_z=np.zeros(n),
-        odo_sigma=np.full(n, 0.05), odo_mean=1.0, odo_tick=3.76e-4, odo_dt=np.full(n, dt),
-        odo_chain=np.r_[0.0, np.ones(n - 1)], odo_roll=(0.0016, 0.0008, 0.11),
+        odo_sigma=np.full(n, 0.05), odo_mean=np.ones(1), odo_tick=np.full(1, 3.76e-4),
+        odo_dt=np.full(n, dt), odo_chain=np.r_[0.0, np.ones(n - 1)],
+        odo_roll=np.array([0.0016, 0.0008, 0.11]),
     )  # fmt: skip
     ErrorStateFilter(x0, P0, noise, t0=0.0).run(
         t[:10], gyro[:10], accel[:10], cases["nhc+odo"].slice(0, 10)
