@@ -434,7 +434,7 @@ def build_schedule(
             raise ValueError(
                 f"odo_noise = {config.odo_noise!r}: expected one of {', '.join(ODO_NOISE)}"
             )
-        tick = float(getattr(odometer, "tick_sigma_m", 0.0))
+        tick = float(odometer.tick_sigma_m)
         if not tick >= 0.0:
             raise ValueError(f"odometer tick_sigma_m = {tick!r}: expected a number >= 0")
         if config.odo_noise == "ticks" and tick == 0.0:
@@ -453,7 +453,7 @@ def build_schedule(
             at = np.full(tm.size, -1)
             at[idx] = j
             chain = np.zeros(tm.size, bool)
-            chain[1:] = applied[:-1] & (at[:-1] != at[1:]) & (at[:-1] >= 0)
+            chain[1:] = applied[:-1] & (at[:-1] != at[1:])
             s.odo_dt[j] = gaps[idx]
             s.odo_chain[j] = chain[idx]
             s.odo_tick = np.array([tick])

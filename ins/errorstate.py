@@ -984,7 +984,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         if tick_var > 0.0:  # the forward speed at the odometer point less its lever term
             dcm_jit(x, C)
             lever_mem[11] = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
-        if odo_mean[0] > 0.0 or odo_slip[0] != 0.0:
+        elif odo_mean[0] > 0.0 or odo_slip[0] != 0.0:  # the white model's, with it
             dcm_jit(x, C)
             w1, w2 = wlev[1] - bias[4], wlev[2] - bias[5]
             fwd_prev = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
