@@ -879,18 +879,18 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                     compensate_rate(wodo, bias, c_hat, wtmp)
                     for i in range(3):
                         wodo[i] = wtmp[i] + bias[3 + i]
-                body_velocity_model(x, C, bias, wodo, lev_odo, rows_odo, z1, s1, y1, H1, R1)
-                add_lever_gyro_noise(R1, rows_odo, lev_odo, odo_rate_sigma)
-                fwd_now = y1[0] + z1[0]
+                w_odo, sig_odo = wodo, odo_rate_sigma
+            else:
+                w_odo, sig_odo = wlev, lever_sigma
+            body_velocity_model(x, C, bias, w_odo, lev_odo, rows_odo, z1, s1, y1, H1, R1)
+            add_lever_gyro_noise(R1, rows_odo, lev_odo, sig_odo)
+            fwd_now = y1[0] + z1[0]
+            if tick_var > 0.0:
                 body_now = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
                 if not math.isnan(lever_mem[11]):
                     y1[0] = 0.5 * (body_now + lever_mem[11]) + (fwd_now - body_now) - z1[0]
                     y1[0] += odo_slip[0] * (body_now - lever_mem[11]) / dt
-            else:
-                body_velocity_model(x, C, bias, wlev, lev_odo, rows_odo, z1, s1, y1, H1, R1)
-                add_lever_gyro_noise(R1, rows_odo, lev_odo, lever_sigma)
-                fwd_now = y1[0] + z1[0]
-            if tick_var == 0.0 and not math.isnan(fwd_prev):
+            elif not math.isnan(fwd_prev):
                 if odo_mean[0] > 0.0:
                     # The speed is the interval mean: predict it by the mean of the end speeds.
                     y1[0] = 0.5 * (fwd_now + fwd_prev) - z1[0]
