@@ -210,6 +210,11 @@ def run_seed(args: tuple[Any, int, Sequence[str], bool]) -> dict[str, Any]:
                 sel = inn.of(name)
                 entry["nis"][name] = {"t": sel.t.tolist(), "nis": sel.nis.tolist(),
                                       "dim": u["dim"], "lag1": list(inn.lag1_sums(name))}
+                if u["dim"] > 1:  # each component's size and whiteness
+                    entry["nis"][name]["components"] = [
+                        {"z2": list(z2), "lag1": list(inn.lag1_sums(name, i))}
+                        for i, z2 in enumerate(inn.component_sums(name))
+                    ]
         out["aids"][aids] = entry
     return out
 
@@ -418,11 +423,34 @@ def paired_differences(
     return out
 
 
+def component_summary(name: str, per: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
+    """Per component of a NIS type, pooled over the runs' ``components`` records.
+
+    For each component (``ins.measurements.TYPE_COMPONENTS``): ``z2``, the mean of ``(y /
+    sigma)^2`` over every accepted update of every run (1 expected), and ``lag1``, its
+    whiteness test (``ins.aids.lag1_correlation``).
+    """
+    from ins.aids import lag1_correlation
+    from ins.measurements import TYPE_COMPONENTS, TYPE_NAMES
+
+    names = TYPE_COMPONENTS[TYPE_NAMES.index(name)]
+    out: dict[str, Any] = {}
+    for i, comp in enumerate(names[: len(per[0]["components"])]):
+        s = sum(x["components"][i]["z2"][0] for x in per)
+        n = sum(x["components"][i]["z2"][1] for x in per)
+        out[comp] = {
+            "z2": s / n if n else None,
+            "lag1": lag1_correlation([x["components"][i]["lag1"] for x in per], p),
+        }
+    return out
+
+
 def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
     """Medians of the metrics per aid set and, where recorded, NEES/NIS band fractions.
 
     Each NIS entry also holds ``lag1``, its innovations' whiteness test pooled over the
-    seeds (``ins.aids.lag1_correlation``), where the runs recorded it.
+    seeds (``ins.aids.lag1_correlation``), where the runs recorded it, and for a type of more
+    than one component ``components`` (:func:`component_summary`).
 
     ``paired`` holds :func:`paired_differences` of the final error and of the 2drms.
     """
@@ -464,6 +492,8 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
                 }  # fmt: skip
                 if all("lag1" in x for x in per):  # whiteness, pooled over the seeds
                     cons[f"nis_{name}"]["lag1"] = lag1_correlation([x["lag1"] for x in per], p)
+                if all("components" in x for x in per):
+                    cons[f"nis_{name}"]["components"] = component_summary(name, per, p)
             summ["consistency"] = cons
             axes = axis_summary([r["aids"][aids]["nees"] for r in results], p)
             if axes:

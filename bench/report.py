@@ -79,9 +79,33 @@ def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
         lines.append(
             f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['band_fraction'], 3)} | {split} | {white} |"
         )
+    comp = [(k, v["components"]) for k, v in c.items() if v.get("components")]
+    if comp:
+        lines += ["", *component_table(comp)]
     ax = summ.get("consistency_axes")
     if ax:
         lines += ["", *axis_table(ax)]
+    return lines
+
+
+def component_table(comp: list[tuple[str, dict[str, Any]]]) -> list[str]:
+    """Markdown lines of the NIS types' components (``bench.montecarlo.component_summary``)."""
+    lines = [
+        "Per component of each NIS type of more than one: `(y / sigma)^2` over every update",
+        "of every seed (1 expected; below 1: the filter predicts more than it sees) and the",
+        "lag-1 correlation, as above but of that component alone (pooled, the components can",
+        "hide each other).",
+        "",
+        "| type | component | `(y / sigma)^2` | lag-1 correlation (white: within) |",
+        "|---|---|---|---|",
+    ]
+    for k, parts in comp:
+        for name, v in parts.items():
+            w = v.get("lag1") or {}
+            white = "-" if w.get("correlation") is None else (
+                f"{w['correlation']:+.3f} (+-{w['bound']:.3f})"
+            )
+            lines.append(f"| {k} | {name} | {_fmt(v['z2'], 3)} | {white} |")
     return lines
 
 

@@ -35,7 +35,7 @@ from ins import errorstate as es
 from ins.atomic import atomic_write
 from ins.detect import StandstillDetector, runs
 from ins.imu_model import ImuErrorModel
-from ins.measurements import TYPE_NAMES, TYPE_UNITS, Schedule
+from ins.measurements import TYPE_COMPONENTS, TYPE_NAMES, TYPE_UNITS, Schedule
 from ins.strapdown import KINDS, NavSolution
 
 Array = NDArray[np.float64]
@@ -564,7 +564,9 @@ class InnovationLog:
             }
         return out
 
-    def lag1_sums(self, name: str) -> tuple[float, float, float, int]:
+    def lag1_sums(
+        self, name: str, component: int | None = None
+    ) -> tuple[float, float, float, int]:
         """Return the whiteness test's sums ``(sum zz', sum z^2, sum z'^2, n)`` of one type.
 
         ``z = y / sigma`` per component (its predicted sigma), ``z'`` the same component of
@@ -574,7 +576,11 @@ class InnovationLog:
         the number of component pairs. A consistent filter's innovations are white, so
         ``sum zz' / sqrt(sum z^2 sum z'^2)`` (:func:`lag1_correlation`) is about
         ``N(0, 1 / n)``: the NIS tests their size, this their independence. Summed over
-        runs the sums pool.
+        runs the sums pool. ``component`` (an index into the type's
+        :data:`ins.measurements.TYPE_COMPONENTS`) keeps that one component: pooled, the
+        components can hide each other (on triangle-3-stops the NHC's lateral innovations
+        are correlated and its vertical ones are not); the pooled sums are the sums of the
+        components'.
         """
         sel = self.of(name)
         if sel.t.size < 2:
@@ -582,11 +588,31 @@ class InnovationLog:
         step = float(np.median(np.diff(sel.t)))  # of all its updates, the rejected too
         ok = sel.nis >= 0
         t, z = sel.t[ok], sel.y[ok] / sel.sigma[ok]
+        if component is not None:
+            z = z[:, [component]]
         pair = np.abs(np.diff(t) - step) < 0.25 * step
         a, b = z[:-1][pair], z[1:][pair]
         fin = np.isfinite(a) & np.isfinite(b)
         a, b = a[fin], b[fin]
         return float(np.sum(a * b)), float(np.sum(a * a)), float(np.sum(b * b)), int(a.size)
+
+    def component_sums(self, name: str) -> list[tuple[float, int]]:
+        """Per component of one type: ``(sum z^2, n)`` over its accepted updates.
+
+        ``z = y / sigma`` with ``sigma`` the component's predicted sigma (``sqrt(S_ii)``),
+        so ``sum z^2 / n`` is 1 for a consistent filter, component by component: where the
+        NIS is too small or too large, this says which component makes it so. Summed over
+        runs the sums pool. Components as :data:`ins.measurements.TYPE_COMPONENTS`.
+        """
+        sel = self.of(name)
+        ok = sel.nis >= 0
+        z = sel.y[ok] / sel.sigma[ok]
+        dim = len(TYPE_COMPONENTS[TYPE_NAMES.index(name)])
+        out = []
+        for i in range(dim):
+            zi = z[:, i][np.isfinite(z[:, i])]
+            out.append((float(np.sum(zi * zi)), int(zi.size)))
+        return out
 
     def write_csv(self, path) -> None:
         """innovations.csv: t_s, type, unit, dim, y1..y3, sigma1..sigma3, nis, accepted, d_*.

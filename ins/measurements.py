@@ -53,6 +53,12 @@ N_STATES = 15
 VELOCITY, ZARU, NHC, ODOMETER, GNSS, MARK = 0, 1, 2, 3, 4, 5
 TYPE_NAMES = ("velocity", "zaru", "nhc", "odometer", "gnss", "mark")
 TYPE_UNITS = ("m/s", "rad/s", "m/s", "m/s", "m", "m")
+#: what each component of a type's innovation is: the velocity (ZUPT) and the position fixes
+#: in NED, the ZARU about the body axes, the NHC across the car and down (body)
+TYPE_COMPONENTS = (
+    ("north", "east", "down"), ("x", "y", "z"), ("lateral", "vertical"), ("forward",),
+    ("north", "east", "down"), ("north", "east", "down"),
+)
 
 
 @numba.njit(cache=True)

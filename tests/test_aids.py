@@ -536,6 +536,40 @@ def test_the_whiteness_test_pairs_neighbours_only_and_pools_runs():
     assert _odometer_log(y[:1], t[:1]).lag1_sums("odometer") == (0.0, 0.0, 0.0, 0)
 
 
+def test_each_component_has_its_own_size_and_whiteness_which_pooling_hides():
+    # an NHC log: the lateral component an AR(1) of lag-1 0.6 and twice its predicted
+    # sigma, the vertical white and of its predicted size (the bench's NHC, pooled: +0.15)
+    rng = np.random.default_rng(11)
+    u, rho = 20_000, 0.6
+    lat = np.empty(u)
+    lat[0] = rng.normal()
+    for k in range(1, u):
+        lat[k] = rho * lat[k - 1] + np.sqrt(1 - rho * rho) * rng.normal()
+    y = np.full((u, 3), np.nan)
+    y[:, 0], y[:, 1] = 2.0 * lat, rng.normal(0.0, 1.0, u)
+    sig = np.full((u, 3), np.nan)
+    sig[:, :2] = 1.0
+    nis = y[:, 0] ** 2 + y[:, 1] ** 2
+    nis[7] = -nis[7]  # rejected: left out of both
+    code = ms.TYPE_NAMES.index("nhc")
+    log = aids.InnovationLog(np.arange(u) * 0.4, np.full(u, code), y, sig, nis, np.zeros((u, 15)))
+    assert ms.TYPE_COMPONENTS[code] == ("lateral", "vertical")
+    (s_lat, n_lat), (s_ver, n_ver) = log.component_sums("nhc")
+    assert n_lat == n_ver == u - 1
+    assert s_lat / n_lat == pytest.approx(4.0, rel=0.05)
+    assert s_ver / n_ver == pytest.approx(1.0, rel=0.05)
+    w_lat = aids.lag1_correlation(log.lag1_sums("nhc", 0))
+    w_ver = aids.lag1_correlation(log.lag1_sums("nhc", 1))
+    assert w_lat["correlation"] == pytest.approx(rho, abs=0.03)
+    assert abs(w_ver["correlation"]) < w_ver["bound"]
+    pooled = log.lag1_sums("nhc")
+    parts = np.add(log.lag1_sums("nhc", 0), log.lag1_sums("nhc", 1))
+    assert np.allclose(pooled, parts) and pooled[3] == 2 * (u - 3)  # two pairs per rejected
+    # pooled, the lateral's weight (4x the variance) still shows, but the vertical's
+    # whiteness and the lateral's size are gone from the one number
+    assert 0.3 < aids.lag1_correlation(pooled)["correlation"] < rho
+
+
 def test_a_noiseless_run_has_zero_error_and_converges_from_an_offset(drive):
     t, gyro, accel, truth, still = drive
     n = t.size

@@ -213,6 +213,27 @@ def test_the_consistency_table_lists_every_block_and_type_then_the_axes():
     assert consistency_table({"median_final_error_m": 1.0}) == []  # a run without --nees
 
 
+def test_the_components_pool_over_the_seeds_and_get_a_table():
+    from bench.montecarlo import component_summary
+    from bench.report import consistency_table
+
+    per = [{"components": [{"z2": [8.0, 10], "lag1": [3.0, 10.0, 10.0, 9]},
+                           {"z2": [10.0, 10], "lag1": [0.0, 10.0, 10.0, 9]}]},
+           {"components": [{"z2": [2.0, 10], "lag1": [1.0, 10.0, 10.0, 9]},
+                           {"z2": [10.0, 10], "lag1": [0.0, 10.0, 10.0, 9]}]}]  # fmt: skip
+    c = component_summary("nhc", per)
+    assert list(c) == ["lateral", "vertical"]
+    assert c["lateral"]["z2"] == pytest.approx(0.5) and c["vertical"]["z2"] == pytest.approx(1.0)
+    assert c["lateral"]["lag1"]["correlation"] == pytest.approx(4.0 / 20.0)
+    assert c["lateral"]["lag1"]["pairs"] == 18
+    cons = {"nis_nhc": {"mean": 1.5, "dim": 2, "band_fraction": 0.5, "components": c}}
+    lines = consistency_table({"consistency": cons})
+    assert "| nis_nhc | lateral | 0.500 | +0.200 (+-0.462) |" in lines
+    assert "| nis_nhc | vertical | 1.000 | +0.000 (+-0.462) |" in lines
+    assert not any("component" in ln for ln in consistency_table({"consistency": {
+        "nis_nhc": {"mean": 1.5, "dim": 2, "band_fraction": 0.5}}}))  # recorded before
+
+
 @pytest.mark.parametrize("with_speed", [True, False])
 def test_the_consistency_figure_is_written_with_or_without_the_speed(tmp_path, with_speed):
     from bench.plot_mc import plot_consistency
