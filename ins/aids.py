@@ -542,7 +542,9 @@ class InnovationLog:
         ``lag1_bound`` (:meth:`lag1_sums`; None below two updates a run apart); the summed
         change of the heading ``heading_change_deg`` (net) and ``heading_change_abs_deg``
         (of the magnitudes), and ``position_change_m``, the summed horizontal moves of the
-        position.
+        position. A type of more than one component also has ``components``: per component
+        (:data:`ins.measurements.TYPE_COMPONENTS`) ``mean_z2``, the mean of ``(y /
+        sigma)^2`` (:meth:`component_sums`, 1 expected), and its own whiteness test.
         """
         out: dict[str, dict[str, Any]] = {}
         for code, name in enumerate(TYPE_NAMES):
@@ -562,6 +564,16 @@ class InnovationLog:
                 "heading_change_abs_deg": float(np.abs(yaw).sum()),
                 "position_change_m": float(np.hypot(*self.change[k, 0:2].T).sum()),
             }
+            if out[name]["dim"] > 1:  # each component's size and whiteness
+                parts: dict[str, Any] = {}
+                for i, (z2, m) in enumerate(self.component_sums(name)):
+                    w = lag1_correlation(self.lag1_sums(name, i))
+                    parts[TYPE_COMPONENTS[code][i]] = {
+                        "mean_z2": z2 / m if m else None,
+                        "lag1_correlation": w["correlation"],
+                        "lag1_bound": w["bound"],
+                    }
+                out[name]["components"] = parts
         return out
 
     def lag1_sums(

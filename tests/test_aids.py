@@ -568,6 +568,12 @@ def test_each_component_has_its_own_size_and_whiteness_which_pooling_hides():
     # pooled, the lateral's weight (4x the variance) still shows, but the vertical's
     # whiteness and the lateral's size are gone from the one number
     assert 0.3 < aids.lag1_correlation(pooled)["correlation"] < rho
+    # metrics.json's updates carry the same, per component
+    summ = log.summary()["nhc"]["components"]
+    assert summ["lateral"]["mean_z2"] == pytest.approx(s_lat / n_lat)
+    assert summ["lateral"]["lag1_correlation"] == pytest.approx(w_lat["correlation"])
+    assert summ["vertical"]["lag1_bound"] == pytest.approx(w_ver["bound"])
+    assert "components" not in _odometer_log(lat).summary()["odometer"]
 
 
 def test_a_noiseless_run_has_zero_error_and_converges_from_an_offset(drive):
