@@ -419,6 +419,11 @@ def build_schedule(
         s.odo_lever = np.asarray(odometer.lever_b, float)
         s.odo_mean = np.array([float(config.odo_interval_mean)])
         s.odo_slip = np.array([float(config.odo_slip_s)])
+        if config.odo_noise not in ODO_NOISE:
+            raise ValueError(
+                f"odo_noise = {config.odo_noise!r}: expected one of {', '.join(ODO_NOISE)}"
+            )
+        ticks = config.odo_noise == "ticks"
         roll = np.asarray(config.odo_roll_sigma, float).reshape(-1)
         tau = float(config.odo_roll_tau_s)
         if roll.shape != (2,) or np.any(~(roll >= 0.0)):
@@ -427,21 +432,17 @@ def build_schedule(
             )
         if not tau >= 0.0:
             raise ValueError(f"odo_roll_tau_s = {tau!r}: expected a number of seconds >= 0")
-        if config.odo_noise == "ticks" and tau > 0.0 and roll.any():
+        if ticks and tau > 0.0 and roll.any():
             s.odo_roll = np.r_[roll, tau]
         s.odo_scale = np.array([float(odometer.scale_sigma)])
-        if config.odo_noise not in ODO_NOISE:
-            raise ValueError(
-                f"odo_noise = {config.odo_noise!r}: expected one of {', '.join(ODO_NOISE)}"
-            )
         tick = float(odometer.tick_sigma_m)
         if not tick >= 0.0:
             raise ValueError(f"odometer tick_sigma_m = {tick!r}: expected a number >= 0")
-        if config.odo_noise == "ticks" and tick == 0.0:
+        if ticks and tick == 0.0:
             raise ValueError(
                 "odo_noise = 'ticks': the odometer data has no tick_sigma_m (expected > 0)"
             )
-        if config.odo_noise == "ticks":
+        if ticks:
             # Each reading's interval, and whether the previous reading is applied too (at
             # its own sample): then this speed's rounding shares that reading's.
             tm = np.asarray(odometer.t, float).reshape(-1)
@@ -598,8 +599,7 @@ class InnovationLog:
         if sel.t.size < 2:
             return 0.0, 0.0, 0.0, 0
         step = float(np.median(np.diff(sel.t)))  # of all its updates, the rejected too
-        ok = sel.nis >= 0
-        t, z = sel.t[ok], sel.y[ok] / sel.sigma[ok]
+        t, z = sel._accepted_normalised()
         if component is not None:
             z = z[:, [component]]
         pair = np.abs(np.diff(t) - step) < 0.25 * step
@@ -607,6 +607,11 @@ class InnovationLog:
         fin = np.isfinite(a) & np.isfinite(b)
         a, b = a[fin], b[fin]
         return float(np.sum(a * b)), float(np.sum(a * a)), float(np.sum(b * b)), int(a.size)
+
+    def _accepted_normalised(self) -> tuple[Array, Array]:
+        """Stamps (a,) and ``y / sigma`` (a, 3) of the accepted updates (NIS >= 0)."""
+        ok = self.nis >= 0
+        return self.t[ok], self.y[ok] / self.sigma[ok]
 
     def component_sums(self, name: str) -> list[tuple[float, int]]:
         """Per component of one type: ``(sum z^2, n)`` over its accepted updates.
@@ -616,9 +621,7 @@ class InnovationLog:
         NIS is too small or too large, this says which component makes it so. Summed over
         runs the sums pool. Components as :data:`ins.measurements.TYPE_COMPONENTS`.
         """
-        sel = self.of(name)
-        ok = sel.nis >= 0
-        z = sel.y[ok] / sel.sigma[ok]
+        _, z = self.of(name)._accepted_normalised()
         dim = len(TYPE_COMPONENTS[TYPE_NAMES.index(name)])
         out = []
         for i in range(dim):

@@ -582,6 +582,12 @@ def _move_parameter(pxc, Pcc, c_hat, src, dst):
 
 
 @numba.njit(cache=True, inline="always")
+def _forward_speed(C, x):
+    """Return the body-x velocity ``(C_nb^T v_n)_x`` (``C`` 3x3, ``x`` the state)."""
+    return C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
+
+
+@numba.njit(cache=True, inline="always")
 def _rate_less_estimates(u0, u1, u2, c_hat, w):
     """Set ``w = (I - E^) u`` for a bias-free rate ``u``; ``E^`` from ``c_hat`` 1-9."""
     w[0] = u0 - c_hat[1] * u0 - c_hat[4] * u1 - c_hat[5] * u2
@@ -795,7 +801,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             if consider:
                 consider_propagate(P, F, pxc, Pcc, C, w, fd, dt, _PATTERN, A_c)
             if roll_tau > 0.0:
-                v_x = abs(C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5])
+                v_x = abs(_forward_speed(C, x))
                 sig = odo_roll[0] + odo_roll[1] * v_x
                 _gauss_markov_parameter(pxc, Pcc, c_hat, ODO_ROLL, dt / roll_tau, sig * sig)
         t_prev = t[k]
@@ -835,7 +841,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             )
             dcm_jit(x, C)
         if nhc_flag[k]:
-            v_x = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
+            v_x = _forward_speed(C, x)
             # Tyre slip: the NHC point moves sideways by slip * omega_z * v_x.
             z2[0] = nhc_z[k, 0] + (nhc_slip[0] + c_hat[NHC_SLIP]) * w[2] * v_x
             z2[1] = nhc_z[k, 1]
@@ -886,7 +892,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             add_lever_gyro_noise(R1, rows_odo, lev_odo, sig_odo)
             fwd_now = y1[0] + z1[0]
             if tick_var > 0.0:
-                body_now = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
+                body_now = _forward_speed(C, x)
                 if not math.isnan(lever_mem[11]):
                     y1[0] = 0.5 * (body_now + lever_mem[11]) + (fwd_now - body_now) - z1[0]
                     y1[0] += odo_slip[0] * (body_now - lever_mem[11]) / dt
@@ -983,11 +989,11 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             )
         if tick_var > 0.0:  # the forward speed at the odometer point less its lever term
             dcm_jit(x, C)
-            lever_mem[11] = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
+            lever_mem[11] = _forward_speed(C, x)
         elif odo_mean[0] > 0.0 or odo_slip[0] != 0.0:  # the white model's, with it
             dcm_jit(x, C)
             w1, w2 = wlev[1] - bias[4], wlev[2] - bias[5]
-            fwd_prev = C[0, 0] * x[3] + C[1, 0] * x[4] + C[2, 0] * x[5]
+            fwd_prev = _forward_speed(C, x)
             fwd_prev += w1 * odo_lever[2] - w2 * (odo_lever[1] + c_hat[ODO_POINT])
         out_x[k, :] = x
         out_bias[k, :] = bias
