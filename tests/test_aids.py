@@ -250,10 +250,23 @@ def test_monte_carlo_nees_lies_in_the_chi_square_band(monte_carlo, block):
     assert frac >= 0.9, (frac, mean)
 
 
+def _nis_of(runs, name):
+    """The NIS (runs, updates) of one measurement type over ``_run_once`` results."""
+    code = ms.TYPE_NAMES.index(name)
+    return np.array([out.upd_nis[out.upd_type == code] for out, _ in runs])
+
+
+def _whiteness(runs, name):
+    """The whiteness test of one type's innovations, pooled over the runs (99.9 %)."""
+    logs = [aids.InnovationLog(o.upd_t, o.upd_type, o.upd_y, o.upd_sigma, o.upd_nis,
+                               o.upd_change) for o, _ in runs]  # fmt: skip
+    return aids.lag1_correlation([log.lag1_sums(name) for log in logs], p=0.999)
+
+
 @pytest.mark.parametrize("name", ["velocity", "zaru", "nhc", "odometer", "gnss"])
 def test_monte_carlo_nis_of_every_measurement_type(monte_carlo, name):
     code = ms.TYPE_NAMES.index(name)
-    nis = np.array([out.upd_nis[out.upd_type == code] for out, _ in monte_carlo])
+    nis = _nis_of(monte_carlo, name)
     dim = np.sum(np.isfinite(monte_carlo[0][0].upd_y[monte_carlo[0][0].upd_type == code][0]))
     assert nis.shape[1] > 10 and np.all(nis >= 0)
     lo, hi = _band(dim, nis.shape[0])
@@ -269,9 +282,7 @@ def test_monte_carlo_innovations_of_every_measurement_type_are_white(monte_carlo
     # A consistent filter's innovations are white (the NIS tests their size only): their
     # lag-1 correlation, pooled over the runs, lies within its limit (99.9 %, 3.29 / sqrt(n),
     # for five types; measured: |rho| 0.06-1.24 of the 95 % limit, the GNSS the largest).
-    logs = [aids.InnovationLog(o.upd_t, o.upd_type, o.upd_y, o.upd_sigma, o.upd_nis,
-                               o.upd_change) for o, _ in monte_carlo]  # fmt: skip
-    w = aids.lag1_correlation([log.lag1_sums(name) for log in logs], p=0.999)
+    w = _whiteness(monte_carlo, name)
     assert w["pairs"] > 100
     assert abs(w["correlation"]) < w["bound"], (name, w)
 
@@ -335,15 +346,8 @@ def encoder_mc(drive):
     return {k: [_run_once(drive, seed, f) for seed in range(12)] for k, f in variants.items()}
 
 
-def _odometer_whiteness(runs):
-    logs = [aids.InnovationLog(o.upd_t, o.upd_type, o.upd_y, o.upd_sigma, o.upd_nis,
-                               o.upd_change) for o, _ in runs]  # fmt: skip
-    return aids.lag1_correlation([log.lag1_sums("odometer") for log in logs], p=0.999)
-
-
 def _odometer_nis_band(runs):
-    code = ms.TYPE_NAMES.index("odometer")
-    nis = np.array([out.upd_nis[out.upd_type == code] for out, _ in runs])
+    nis = _nis_of(runs, "odometer")
     return aids.nis_band_fraction(nis.T, 1, runs=nis.shape[0]), nis.mean()
 
 
@@ -353,9 +357,9 @@ def test_an_encoder_s_speeds_are_differenced_rounding_which_the_tick_model_carri
     # Each speed is the difference of two roundings, the one at the end of an interval the
     # start of the next: as white noise its innovations alternate (lag-1 near -0.5); with
     # the roundings as estimated states they are white and the NIS and NEES in their bands.
-    white = _odometer_whiteness(encoder_mc["white"])
+    white = _whiteness(encoder_mc["white"], "odometer")
     assert white["correlation"] < -0.3, white
-    ticks = _odometer_whiteness(encoder_mc["ticks"])
+    ticks = _whiteness(encoder_mc["ticks"], "odometer")
     assert abs(ticks["correlation"]) < ticks["bound"], ticks
     frac, mean = _odometer_nis_band(encoder_mc["ticks"])
     assert frac >= 0.9, (frac, mean)
@@ -381,11 +385,11 @@ def test_a_rolling_error_is_carried_as_a_gauss_markov_error(encoder_mc):
     # their NIS in band; left out, they are correlated and too large.
     frac, mean = _odometer_nis_band(encoder_mc["roll"])
     assert frac >= 0.9, (frac, mean)
-    w = _odometer_whiteness(encoder_mc["roll"])
+    w = _whiteness(encoder_mc["roll"], "odometer")
     assert abs(w["correlation"]) < w["bound"], w
     frac, mean = _nees_band_fraction(encoder_mc["roll"], slice(3, 6))
     assert frac >= 0.9, (frac, mean)
-    w = _odometer_whiteness(encoder_mc["roll_unmodelled"])
+    w = _whiteness(encoder_mc["roll_unmodelled"], "odometer")
     assert w["correlation"] > w["bound"], w
     frac, mean = _odometer_nis_band(encoder_mc["roll_unmodelled"])
     assert mean > 1.5, (frac, mean)
