@@ -24,8 +24,8 @@ error. On ``triangle-3-stops`` (paper profile, seeds 1-30) estimating gz with th
 point and slip takes zupt+nhc from 2.03 to 1.41 m median final error (zupt: 1.51 m; over
 60 seeds, paired, zupt+nhc ends 0.39 m closer than zupt, se 0.15). But the heading then
 turns overconfident (zupt+nhc attitude NEES 5.3, as with gz alone), and the odometer costs
-(zupt+nhc+odo 1.95 m, its heading +7 deg on average), so they are off by default (README,
-"Estimated scale factors").
+(zupt+nhc+odo 1.95 m, its heading +7 deg on average), so they are off by default
+(results/findings.md, "Estimated scale factors").
 
 Reset of the heading frame (:func:`reset_frame`, after every correction): a car's heading
 error is unobservable as a whole, and the velocity and position errors it causes are a

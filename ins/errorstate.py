@@ -907,7 +907,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             # The speed carries the odometer scale error: y = ... - c h (consider param 0),
             # with h the predicted speed. Not the measured one: its noise is the
             # innovation's too, and a column that carries it pushes the state along the
-            # scale's cross-covariance at every update (errors in variables; README,
+            # scale's cross-covariance at every update (errors in variables; results/findings.md,
             # "The odometer's scale column").
             hc_odo[0, 0] = -(y1[0] + z1[0])
             lever_consider_columns(H1, wjac, hc_odo)

@@ -112,7 +112,8 @@ def zupt_model(x, z, sigma, y, H, R):
     the Jacobian of ``h = v_n``, and at the truth's own velocity (zero) the extra column
     vanishes. Measured on ``triangle-3-stops`` (paper profile, seeds 1-30): median final
     error zupt 1.83 -> 2.09, zupt+nhc 1.92 -> 1.55, zupt+nhc+odo 1.50 -> 1.14 m, the zupt
-    position NEES in band on 41 -> 95 % of the epochs (README, "Consistency").
+    position NEES in band on 41 -> 95 % of the epochs (results/findings.md, "An
+    observability-constrained ZUPT").
     """
     velocity_model(x, z, sigma, y, H, R)
     H[0, PSI + 2] = -x[4]

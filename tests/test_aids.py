@@ -1187,8 +1187,8 @@ def test_the_nhc_leaves_the_estimated_gyro_z_scale_factor_unbiased():
     # (ins.errorstate, "Consider propagation"), so it is not in the filter. With a 1 %
     # accelerometer scale factor in the filter's model as well (none in the data; an
     # experiment outside the suite, 48 seeds): +1.36, and +0.94 with the matched lever rate.
-    # This is why the bench does not estimate scale factors by default (README, "Estimated
-    # scale factors").
+    # This is why the bench does not estimate scale factors by default
+    # (results/findings.md, "Estimated scale factors").
     z = _gz_z(_corner_runs(True, estimate=(3,), seeds=range(48)))
     assert abs(z.mean()) < 3.0 / np.sqrt(z.size), (z.mean(), np.sqrt(np.mean(z**2)))
 
@@ -1201,7 +1201,7 @@ def test_a_lever_rate_residual_far_below_the_nhc_sigma_moves_the_estimated_scale
     # leaves lateral innovations of 0.05 mm/s rms, 1/60 of the NHC sigma (3 mm/s); yet they
     # move the estimate by +0.11 %, a third of its sigma (0.34 %; measured). The NHC reads a
     # turn-shaped lateral residual as a scale-factor error: on the bench the analog chain
-    # leaves about 1 mm/s of one (README, "Ordering, zupt against zupt+nhc").
+    # leaves about 1 mm/s of one (results/findings.md, "Ordering, zupt against zupt+nhc").
     (matched, _, s0), = _corner_runs(True, (3,), [0], lever_rate="filter", noisy=False)
     (true_rate, _, _), = _corner_runs(True, (3,), [0], lever_rate="true", noisy=False)
     assert not np.any(s0)
