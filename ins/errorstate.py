@@ -827,10 +827,16 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         if do_zaru:
             zaru_model(x, C, bias, g_old if kind == KIND_POINT else gyro[k], zaru_sigma, y3, H3, R3)
             # cov(psi, v): the sample's noise n turned the attitude by -C n dt, and the
-            # ZARU's noise is -n (y = b^ + omega_ie - omega_m)
-            for i in range(3):
-                for j in range(3):
-                    cx_zaru[PSI + i, j] = dt * C[i, j] * gyro_sigma[j] * gyro_sigma[j]
+            # ZARU's noise is -n (y = b^ + omega_ie - omega_m). The attitude holds no more
+            # of it than the step's process noise gave it, q_g dt: a sample sigma above the
+            # density's N / sqrt(dt) (noise aliased from above the sample rate, or a model
+            # that says so) would make the joint covariance indefinite and P diverge.
+            for j in range(3):
+                s_n = gyro_sigma[j]
+                if s_n * s_n * dt > q_g[j]:
+                    s_n = math.sqrt(q_g[j] / dt)
+                for i in range(3):
+                    cx_zaru[PSI + i, j] = dt * C[i, j] * s_n * s_n
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
                 keep_still, est, change, cx_zaru,

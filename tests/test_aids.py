@@ -456,6 +456,36 @@ def test_a_zaru_carries_its_noise_s_covariance_with_the_attitude():
     assert np.all(np.abs(rho) < 3.29 / np.sqrt(pairs.shape[0])), rho
 
 
+@pytest.mark.parametrize("kind", ["interval_mean", "point"])
+def test_a_zaru_whose_sample_noise_exceeds_the_density_keeps_the_covariance_positive(kind):
+    # A gyro sample sigma above N / sqrt(dt) (noise aliased from above the sample rate, or
+    # a log's model that says so) is more noise than the attitude's process noise gave it.
+    # The ZARU's covariance with the attitude must not claim more than that: taken in
+    # full, the joint covariance was indefinite and the tilt variances went negative
+    # within the first standstill (to -4e-5 rad^2 at twice the sigma; the bench's paper
+    # chain with the density halved went to NaN on every seed).
+    n = 1200
+    t, g_true, a_true, truth = _standing(n)
+    noise = es.FilterNoise.from_error_model(MODEL)
+    P0 = SIG0.covariance(YAW0)
+    zupt = np.zeros(n, bool)
+    zupt[15::16] = True
+    for factor in (1.0, 2.0, 3.0):
+        sig_g = factor * np.sqrt(noise.q_g / DT)
+        rng = np.random.default_rng(7)
+        gyro = g_true + rng.normal(0, 1, (n, 3)) * sig_g
+        accel = a_true + rng.normal(0, 1, (n, 3)) * np.sqrt(noise.q_a / DT)
+        s = ms.Schedule(
+            n, vel_flag=zupt, vel_z=truth.v_n[1:], vel_sigma=np.full((n, 3), 1e-3),
+            zaru_flag=np.ones(n, bool), zaru_sigma=sig_g, gyro_sigma=sig_g,
+        )  # fmt: skip
+        flt = es.ErrorStateFilter(truth.states[0], P0, noise, t0=0.0, kind=kind)
+        res = flt.run(t, gyro, accel, s, record_cov=True)
+        assert np.isfinite(res.x).all() and np.isfinite(res.P).all(), factor
+        lowest = min(np.linalg.eigvalsh(p)[0] / np.linalg.eigvalsh(p)[-1] for p in res.P)
+        assert lowest > -1e-12, (factor, lowest)
+
+
 @pytest.mark.parametrize("odo", ["white", "ticks"])
 @pytest.mark.parametrize("kind", ["interval_mean", "point"])
 def test_a_run_in_chunks_is_the_run_in_one(kind, odo):
