@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from bench.config import BenchFailure, ConfigError
+from ins.errors import NavigationDiverged
 
 EXIT_USAGE = 2
 EXIT_FAILURE = 1  #: a run that could not give a valid result (bench.config.BenchFailure)
@@ -356,7 +357,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             NotADirectoryError, PermissionError) as exc:  # fmt: skip
         sys.stderr.write(f"insbench {args.command}: error: {exc}\n")
         return EXIT_USAGE
-    except BenchFailure as exc:
+    except (BenchFailure, NavigationDiverged) as exc:
         sys.stderr.write(f"insbench {args.command}: failed: {exc}\n")
         return EXIT_FAILURE
     except KeyboardInterrupt:

@@ -29,9 +29,18 @@ from numpy.typing import ArrayLike, NDArray
 
 from ins import align as align_mod
 from ins import attitude, calibrate, strapdown
+from ins.errors import NavigationDiverged
 from ins.imu_model import ImuErrorModel
 
 Array = NDArray[np.float64]
+
+
+def require_finite(sol: strapdown.NavSolution, aids: str) -> None:
+    """Raise :class:`NavigationDiverged` at the first row of ``sol`` that is not finite."""
+    rows = np.column_stack([sol.lat, sol.lon, sol.alt, sol.v_n, sol.q_nb])
+    bad = ~np.isfinite(rows).all(axis=1)
+    if bad.any():
+        raise NavigationDiverged(float(sol.t[np.argmax(bad)]), aids)
 
 
 @dataclass(frozen=True)
@@ -359,4 +368,5 @@ def navigate(
             aux=aux or {},
             calibrated=cal is not None,
         )
+    require_finite(sol, options.aids)
     return NavRun(sol, alignment, cal, t_start, extras, init)

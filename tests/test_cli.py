@@ -5,6 +5,7 @@ import json
 import shutil
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -513,3 +514,22 @@ def test_nav_takes_the_second_order_from_imu_json_or_the_flag(
     assert main([*base, "--out", str(tmp_path / "c"), "--second-order", "maybe"]) == 2
     err = capsys.readouterr().err
     assert "--second-order" in err and "maybe" in err and len(err.strip().splitlines()) <= 2
+
+
+def test_a_navigation_that_diverges_is_exit_1_and_writes_nothing(static_trial, tmp_path, capsys):
+    # a corrupt sample (a gyro reading of 1e300 rad/s, finite, so the reader takes it)
+    rows = list(csv.reader(open(static_trial / "imu.csv")))
+    head = next(i for i, r in enumerate(rows) if r and r[0] == "t")
+    rows[head + 1001][1] = "1e300"
+    log = tmp_path / "imu.csv"
+    with open(log, "w", newline="") as f:
+        csv.writer(f).writerows(rows)
+    shutil.copy(static_trial / "imu.json", tmp_path / "imu.json")
+    out = tmp_path / "nav"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow on the way
+        rc = main(["nav", str(log), "--out", str(out), "--init-yaw-deg", "0", "--aids", "zupt"])
+    assert rc == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("insbench nav: failed: navigation diverged at t = 49.9"), err
+    assert not (out / "nav.csv").exists()

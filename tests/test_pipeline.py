@@ -162,3 +162,20 @@ def test_paper_profile_delays_add_the_sensor_bandwidth_to_the_butterworth():
     accel = [1 / (2 * np.pi * f) for f in (30.0, 30.0, 7.0)]
     assert np.allclose(d, [butter + gyro] * 3 + [butter + a for a in accel], rtol=1e-9)
     assert trial.imu_delay_s(load_profile("ideal"), 0.002) == (0.0,) * 6  # interval means
+
+
+def test_a_solution_that_stops_being_finite_names_the_time_it_did():
+    from ins.errors import NavigationDiverged
+    from ins.pipeline import require_finite
+    from ins.strapdown import NavSolution
+
+    n = 6
+    t = 10.0 + 0.05 * np.arange(n)
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    sol = NavSolution(t, np.full(n, 0.65), np.full(n, 2.2), np.full(n, 50.0), np.zeros((n, 3)), q)
+    require_finite(sol, "zupt")  # finite: nothing happens
+    sol.v_n[4:, 1] = np.inf
+    sol.q_nb[3:, 2] = np.nan
+    with pytest.raises(NavigationDiverged, match=r"t = 10\.150 s \(aids zupt\)") as exc:
+        require_finite(sol, "zupt")
+    assert exc.value.time_s == t[3]
