@@ -833,7 +833,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             # that says so) would make the joint covariance indefinite and P diverge.
             for j in range(3):
                 s_n = gyro_sigma[j]
-                if s_n * s_n * dt > q_g[j]:
+                if s_n * s_n * dt > q_g[j] * (1.0 + 1e-9):  # not where equal but for rounding
                     s_n = math.sqrt(q_g[j] / dt)
                 for i in range(3):
                     cx_zaru[PSI + i, j] = dt * C[i, j] * s_n * s_n
