@@ -299,11 +299,10 @@ def imu_delay_s(profile: Any, dt_physics: float = 0.0) -> tuple[float, ...]:
 
 
 def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict[str, Any]:
-    """Measurements the bench emits besides the IMU, for the aids the scenario asks for."""
+    """Measurements the bench emits besides the IMU: every aid's, and the aids' settings."""
     from bench import odometer
-    from ins.aids import AidConfig, parse_aids
+    from ins.aids import AidConfig
 
-    aids = parse_aids(scenario.nav.aids)
     aux: dict[str, Any] = {
         # The IMU channels are advanced by their delays in the pipeline (NavOptions).
         # ZUPT: where the detector fires the car stands to 0.1 mm/s rms (at the 20 Hz
@@ -353,12 +352,13 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
     }
     from bench import gnss
 
-    # Odometer and GNSS are always emitted (their own seeded streams), so that a trial's
-    # folder can be re-navigated with any aid set; only the requested ones are used.
+    # Odometer, GNSS and the start mark's passes are always emitted (the first two from
+    # their own seeded streams, the mark from the truth alone), so that one drive can be
+    # navigated with any aid set (a trial's folder, insbench mc's aid sets); only the
+    # requested ones are used.
     aux["odometer"] = odometer.emit(truth, seed, scenario.odometer)
     aux["gnss"] = gnss.emit(truth, seed, scenario.gnss)
-    if "mark" in aids:
-        aux["mark"] = gnss.emit_mark(truth, t_from=scenario.drive.standstill_s)
+    aux["mark"] = gnss.emit_mark(truth, t_from=scenario.drive.standstill_s)
     return aux
 
 

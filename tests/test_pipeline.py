@@ -115,6 +115,18 @@ def test_estimated_aid_params_reach_the_metrics():
     assert "estimated_scale_factors" not in m
 
 
+def test_one_drive_navigates_with_the_mark_whatever_aids_its_scenario_names():
+    """insbench mc navigates every aid set on one drive: the mark's passes come with it."""
+    sc = load_scenario("triangle-3-stops", ["drive.laps=1"])  # nav.aids = "paper"
+    bench = trial.run_bench(sc, 2, progress=lambda f: None)
+    run = trial.navigate_bench(bench, "zupt+mark")
+    m = trial.score_run(bench, run, "zupt+mark")
+    passes = bench.aux["mark"].t
+    # one lap: the car leaves the mark as the navigation starts and ends on it
+    assert passes.size == 2 and passes[0] == run.t_start and passes[1] == bench.truth.t[-1]
+    assert m["updates"]["mark"]["count"] == 1 and m["updates"]["mark"]["rejected"] == 0
+
+
 def test_prefilter_needs_a_calibration():
     from ins.pipeline import parse_options
 
