@@ -375,8 +375,10 @@ def _write_aiding_logs(out: Path, aux: dict[str, Any], paths: dict[str, str]) ->
 
     aids_mod.write_odometer_csv(out / "odometer.csv", aux["odometer"])
     aids_mod.write_gnss_csv(out / "gnss.csv", aux["gnss"])
+    aids_mod.write_mark_csv(out / "mark.csv", aux["mark"])
     paths["odometer"] = str(out / "odometer.csv")
     paths["gnss"] = str(out / "gnss.csv")
+    paths["mark"] = str(out / "mark.csv")
 
 
 def _delay_arg(text: str) -> list[float]:
@@ -595,7 +597,7 @@ def read_log_spec(imu_path: str, spec_path: str) -> Any:
 
 
 def _aux_from_files(folder: Path, aids: str) -> dict[str, Any]:
-    """Odometer and GNSS logs beside the IMU log, for the aids that need them."""
+    """Odometer, GNSS and mark logs beside the IMU log, for the aids that need them."""
     from ins import aids as aids_mod
 
     names = aids_mod.parse_aids(aids)
@@ -604,4 +606,6 @@ def _aux_from_files(folder: Path, aids: str) -> dict[str, Any]:
         aux["odometer"] = aids_mod.read_odometer_csv(folder / "odometer.csv")
     if "gnss" in names:
         aux["gnss"] = aids_mod.read_gnss_csv(folder / "gnss.csv")
+    if "mark" in names:
+        aux["mark"] = aids_mod.read_mark_csv(folder / "mark.csv")
     return aux

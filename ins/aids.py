@@ -23,6 +23,7 @@ the filter's 1-sigma of every state, the innovation log, and writers for
 from __future__ import annotations
 
 import csv
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -1050,6 +1051,44 @@ def read_gnss_csv(path) -> GnssData:
     lever, a = _read_rows(path, 7)
     lla = np.column_stack([np.radians(a[:, 1]), np.radians(a[:, 2]), a[:, 3]])
     return GnssData(a[:, 0], lla, a[:, 4:7], lever)
+
+
+def write_mark_csv(path, data: MarkData) -> None:
+    """mark.csv: ``t_s``, one row a pass; the mark (deg, deg, m), sigma and lever in a comment."""
+    lla = np.asarray(data.lla, float).reshape(3)
+    pos = [float(np.degrees(lla[0])), float(np.degrees(lla[1])), float(lla[2])]
+    _write_rows(
+        path,
+        f"# lever_b_m = {list(map(float, data.lever_b))}; lla_deg_deg_m = {pos}; "
+        f"sigma_ned_m = {list(map(float, np.broadcast_to(data.sigma, (3,))))}",
+        ["t_s"],
+        np.asarray(data.t, float).reshape(-1, 1),
+    )
+
+
+def read_mark_csv(path) -> MarkData:
+    """Read :func:`write_mark_csv` output (no rows: a run that never passed the mark)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # loadtxt on a file without rows
+        lever, a = _read_rows(path, 1)
+    with open(path, encoding="utf-8") as fh:
+        first = fh.readline()
+
+    def triple(name: str) -> list[float]:
+        if f"{name} =" not in first:
+            raise ValueError(f"{path}: expected '{name} = [a, b, c]' in the first line")
+        text = first.split(f"{name} =", 1)[1].split(";", 1)[0].strip()
+        vals = [float(v) for v in text.strip("[]").split(",")]
+        if len(vals) != 3 or not all(np.isfinite(vals)):
+            raise ValueError(f"{path}: {name} = {text}: expected 3 finite numbers")
+        return vals
+
+    lat, lon, alt = triple("lla_deg_deg_m")
+    sigma = triple("sigma_ned_m")
+    if min(sigma) <= 0:
+        raise ValueError(f"{path}: sigma_ned_m = {sigma}: expected 3 numbers > 0")
+    lla = np.array([np.radians(lat), np.radians(lon), alt])
+    return MarkData(a[:, 0], lla, tuple(sigma), lever)
 
 
 def _write_rows(path, comment: str, header: list[str], a: Array, fmt=None) -> None:

@@ -896,6 +896,16 @@ def test_aiding_logs_round_trip(tmp_path):
         atol=2e-3,
     )
     assert np.allclose(back.sigma, [[1.0, 1.0, 2.0]] * 3)
+    mark = aids.MarkData(np.array([15.0, 84.59]), np.array([LAT, LON, 50.5]), (0.1, 0.1, 0.05),
+                         (-1.0, 0.0, 0.3))  # fmt: skip
+    for m in (mark, dataclasses.replace(mark, t=np.zeros(0))):  # a run that never passes it
+        aids.write_mark_csv(tmp_path / "mark.csv", m)
+        back = aids.read_mark_csv(tmp_path / "mark.csv")
+        assert np.array_equal(back.t, m.t) and back.lever_b == m.lever_b
+        assert np.allclose(back.lla, m.lla, rtol=0, atol=1e-12) and back.sigma == m.sigma
+    (tmp_path / "bad.csv").write_text("# lever_b_m = [0, 0, 0]; sigma_ned_m = [0.1, 0.1, 0]\nt_s\n")
+    with pytest.raises(ValueError, match="lla_deg_deg_m"):
+        aids.read_mark_csv(tmp_path / "bad.csv")
 
 
 def test_levelled_initial_covariance_ties_tilt_to_the_accelerometer_bias():

@@ -533,3 +533,17 @@ def test_a_navigation_that_diverges_is_exit_1_and_writes_nothing(static_trial, t
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert err.startswith("insbench nav: failed: navigation diverged at t = 49.9"), err
     assert not (out / "nav.csv").exists()
+
+
+def test_nav_on_a_trial_log_takes_the_mark_passes_beside_it(tmp_path):
+    """mark.csv beside the log: insbench nav applies the start mark as the trial did."""
+    trial_dir = tmp_path / "trial"
+    args = ["trial", "--scenario", "triangle-3", "--seed", "2", "--aids", "zupt+mark"]
+    assert main([*args, "--set", "drive.laps=2", "--out", str(trial_dir), "--no-figures"]) == 0
+    nav = ["nav", str(trial_dir / "imu.csv"), "--out", str(tmp_path / "nav"), "--aids", "zupt+mark"]
+    assert main([*nav, "--truth", str(trial_dir / "truth.csv"), *_trial_init(trial_dir)]) == 0
+    a = json.loads((trial_dir / "metrics.json").read_text())
+    b = json.loads((tmp_path / "nav" / "metrics.json").read_text())
+    # the start, and the pass between the laps
+    assert a["updates"]["mark"]["count"] == b["updates"]["mark"]["count"] >= 2
+    assert b["final_error_m"] == pytest.approx(a["final_error_m"], rel=1e-3, abs=1e-3)
