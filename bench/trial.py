@@ -602,10 +602,14 @@ def _aux_from_files(folder: Path, aids: str) -> dict[str, Any]:
 
     names = aids_mod.parse_aids(aids)
     aux: dict[str, Any] = {}
-    if "odo" in names:
-        aux["odometer"] = aids_mod.read_odometer_csv(folder / "odometer.csv")
-    if "gnss" in names:
-        aux["gnss"] = aids_mod.read_gnss_csv(folder / "gnss.csv")
-    if "mark" in names:
-        aux["mark"] = aids_mod.read_mark_csv(folder / "mark.csv")
+    for aid, key, name, read in (
+        ("odo", "odometer", "odometer.csv", aids_mod.read_odometer_csv),
+        ("gnss", "gnss", "gnss.csv", aids_mod.read_gnss_csv),
+        ("mark", "mark", "mark.csv", aids_mod.read_mark_csv),
+    ):
+        if aid in names:
+            path = folder / name
+            if not path.is_file():
+                raise FileNotFoundError(f"aid {aid!r} needs {name} beside the log ({path})")
+            aux[key] = read(path)
     return aux

@@ -284,6 +284,12 @@ def navigate(
     t_first = float(t[0]) if kind == "point" else float(t[0] - 1.0 / rate_hz)
     static_s = 0.0 if options.align_given else max(options.align_s, options.calibrate_s)
     t_start = t_first + static_s
+    if t.size < 2 or t[-1] <= t_start + 1e-9:
+        raise ValueError(
+            f"the log ends {t[-1] - t_first if t.size else 0.0:.2f} s after its start, within its "
+            f"static window (align {options.align_s:g} s, calibrate {options.calibrate_s:g} s): "
+            "expected samples to navigate after it"
+        )
     alignment = None
     cal = None
     if options.align_given:

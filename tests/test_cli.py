@@ -547,3 +547,12 @@ def test_nav_on_a_trial_log_takes_the_mark_passes_beside_it(tmp_path):
     # the start, and the pass between the laps
     assert a["updates"]["mark"]["count"] == b["updates"]["mark"]["count"] >= 2
     assert b["final_error_m"] == pytest.approx(a["final_error_m"], rel=1e-3, abs=1e-3)
+
+
+def test_an_aid_whose_log_is_missing_is_named(static_trial, tmp_path, capsys):
+    shutil.copy(static_trial / "imu.csv", tmp_path / "imu.csv")
+    shutil.copy(static_trial / "imu.json", tmp_path / "imu.json")
+    args = ["nav", str(tmp_path / "imu.csv"), "--out", str(tmp_path / "n"), "--init-yaw-deg", "0"]
+    assert main([*args, "--aids", "zupt+odo"]) == 2
+    err = capsys.readouterr().err
+    assert "aid 'odo' needs odometer.csv beside the log" in err and err.count("\n") == 1

@@ -127,6 +127,28 @@ def test_one_drive_navigates_with_the_mark_whatever_aids_its_scenario_names():
     assert m["updates"]["mark"]["count"] == 1 and m["updates"]["mark"]["rejected"] == 0
 
 
+@pytest.mark.parametrize("aids", ["none", "zupt"])
+def test_a_log_that_ends_within_its_static_window_is_refused(aids):
+    from ins.imu_model import ImuErrorModel
+    from ins.pipeline import InitialConditions, navigate, parse_options
+
+    model = ImuErrorModel(
+        gyro_noise_density_rad_s_rthz=(5e-4,) * 3, gyro_bias_turn_on_rad_s=(1e-3,) * 3,
+        gyro_bias_drift_rad_s=(1e-3,) * 3, gyro_bias_corr_time_s=(300.0,) * 3,
+        accel_noise_density_m_s2_rthz=(2e-3,) * 3, accel_bias_turn_on_m_s2=(0.02,) * 3,
+        accel_bias_drift_m_s2=(0.0,) * 3, accel_bias_corr_time_s=(300.0,) * 3,
+    )  # fmt: skip
+    t = np.arange(100) * 0.05  # 5 s, at rest
+    gyro, accel = np.zeros((100, 3)), np.tile([0.0, 0.0, -9.8], (100, 1))
+    init = InitialConditions(0.65, 2.2, 50.0, yaw=0.0)
+    opts = parse_options("static:15", "static:15", aids, "damped", "known")
+    kw = dict(kind="point", rate_hz=20.0, init=init, error_model=model)
+    with pytest.raises(ValueError, match=r"ends 4\.95 s after its start.*align 15 s"):
+        navigate(t, gyro, accel, options=opts, **kw)
+    short = parse_options("static:2", "none", aids, "damped", "known")
+    assert navigate(t, gyro, accel, options=short, **kw).solution.t[0] == pytest.approx(2.0)
+
+
 def test_prefilter_needs_a_calibration():
     from ins.pipeline import parse_options
 
