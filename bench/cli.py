@@ -200,7 +200,7 @@ def _cmd_drive(args: argparse.Namespace) -> int:
     from bench import trial
 
     scenario = _scenario(args)
-    trial.run_drive(scenario, args.seed, Path(args.out))
+    trial.run_drive(scenario, args.seed, _out_dir(args, "truth.csv"))
     return 0
 
 
@@ -214,7 +214,8 @@ def _cmd_trial(args: argparse.Namespace) -> int:
         sets.append(f"nav.aids={_toml_str(args.aids)}")
     args.sets = sets
     scenario = _scenario(args)
-    result = trial.run_trial(scenario, args.seed, Path(args.out), figures=not args.no_figures)
+    out = _out_dir(args, "metrics.json")
+    result = trial.run_trial(scenario, args.seed, out, figures=not args.no_figures)
     m = result.metrics
     drift = m["drift_pct"] if m["drift_pct"] is not None else float("nan")
     sys.stderr.write(
@@ -227,6 +228,7 @@ def _cmd_trial(args: argparse.Namespace) -> int:
 def _cmd_nav(args: argparse.Namespace) -> int:
     from bench import trial
 
+    _out_dir(args, "nav.csv")
     trial.run_nav_cli(args)
     return 0
 
@@ -251,7 +253,8 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 
     if args.allan_s <= 0:
         raise UsageError(f"--allan-s = {args.allan_s}: expected a number > 0")
-    for name, path in figures.make_figures(Path(args.out), args.seed, args.allan_s).items():
+    out = _out_dir(args, "track.png")
+    for name, path in figures.make_figures(out, args.seed, args.allan_s).items():
         sys.stderr.write(f"{name}: {path}\n")
     return 0
 
@@ -259,9 +262,9 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 def _cmd_render(args: argparse.Namespace) -> int:
     from bench.render import render_frames
 
-    for path in render_frames(
-        _scenario(args), args.seed, args.times or [0.0, 30.0], Path(args.out), args.camera
-    ):
+    out = _out_dir(args, "frame.png")
+    times = args.times or [0.0, 30.0]
+    for path in render_frames(_scenario(args), args.seed, times, out, args.camera):
         sys.stderr.write(f"{path}\n")
     return 0
 
@@ -340,6 +343,19 @@ def _cmd_perf(args: argparse.Namespace) -> int:
 
     perf.run(Path(args.out), quick=args.quick)
     return 0
+
+
+def _out_dir(args: argparse.Namespace, first: str) -> Path:
+    """``--out`` as the folder a command fills, refused before the work if it cannot be one.
+
+    ``first``: a file the command writes there (a file in the folder's place, a folder in
+    the file's, or a read-only parent would otherwise fail only at the end).
+    """
+    from ins.atomic import check_writable
+
+    out = Path(args.out)
+    check_writable(out / first)
+    return out
 
 
 def _toml_str(s: str) -> str:

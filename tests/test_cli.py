@@ -227,6 +227,18 @@ def test_an_output_that_cannot_be_written_fails_before_the_work(tmp_path, capsys
         assert "is a file" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("command", ["drive", "trial", "nav", "render", "figures"])
+def test_an_output_folder_that_is_a_file_fails_before_the_work(tmp_path, capsys, command):
+    """--out naming a file (or a folder inside one): one line and exit 2 at once; it was a
+    FileExistsError traceback after the drive, the trial or the navigation had run."""
+    (tmp_path / "f").write_text("")
+    log = ["--init-yaw-deg", "0", str(tmp_path / "no-log.csv")] if command == "nav" else []
+    for out in (tmp_path / "f", tmp_path / "f" / "sub"):
+        assert main([command, *log, "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "f: is a file; expected a directory" in err and err.count("\n") == 1, err
+
+
 def test_check_writable_accepts_new_paths_and_names_the_bad_one(tmp_path):
     from ins.atomic import check_writable
 
