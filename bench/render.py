@@ -39,13 +39,18 @@ def render_frames(
     names = [drive.model.camera(i).name for i in range(drive.model.ncam)]
     if camera not in names:
         raise ValueError(f"camera = {camera!r}: expected one of {', '.join(names)}")
+    if times and times[-1] > drive.duration + 1e-9:
+        raise ValueError(
+            f"--t {times[-1]:g}: after the end of the drive ({drive.duration:.2f} s); expected "
+            f"times from 0 to {drive.duration:.2f} s"
+        )
     renderer = mujoco.Renderer(drive.model, *size)
     out_dir = Path(out_dir)
     paths = []
     try:
         for t in times:
             if t > drive.time:
-                drive.advance(min(t, drive.duration) - drive.time)
+                drive.advance(t - drive.time)
             renderer.update_scene(drive.data, camera=camera)
             img = np.asarray(renderer.render())
             path = out_dir / f"frame_{camera}_{t:07.2f}s.png"

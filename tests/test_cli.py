@@ -201,6 +201,7 @@ def test_aided_nav_after_unusable_gyrocompass_is_refused(static_trial, tmp_path,
         (["mc", "--aids", ","], "--aids"),
         (["mc", "--aids", "zupt,zupt"], "--aids"),
         (["mc", "--aids", "zupt,warp"], "unknown aid 'warp'"),
+        (["render", "--t", "10", "--t", "500"], "--t 500: after the end of the drive (124.43 s)"),
     ],
 )
 def test_bad_input_gets_one_line_and_exit_2(args, needle, capsys):
