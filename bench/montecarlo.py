@@ -28,7 +28,9 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
+from bench.config import BenchFailure
 from ins.atomic import write_json
+from ins.errors import NavigationDiverged
 
 BLOCKS = {"position": slice(0, 3), "velocity": slice(3, 6), "attitude": slice(6, 9)}
 #: a diagnostic beside the blocks: the velocity NEES in rotation-consistent coordinates
@@ -191,15 +193,35 @@ def fingerprint(scenario: Any) -> str:
     return h.hexdigest()[:16]
 
 
+class SeedFailed(BenchFailure):
+    """One seed of a Monte Carlo could not give a valid result: names the seed (and aid set)."""
+
+    def __init__(self, seed: int, detail: str):
+        self.seed, self.detail = seed, detail
+        super().__init__(f"seed {seed}: {detail}")
+
+    def __reduce__(self):  # noqa: ANN204 - across the process pool
+        return type(self), (self.seed, self.detail)
+
+
 def run_seed(args: tuple[Any, int, Sequence[str], bool]) -> dict[str, Any]:
-    """One seed: drive and sense once, navigate with every aid set; plain-data result."""
+    """One seed: drive and sense once, navigate with every aid set; plain-data result.
+
+    A failure of the drive or of a navigation raises :class:`SeedFailed`, naming the seed.
+    """
     from bench import trial
 
     scenario, seed, aid_sets, nees = args
-    bench = trial.run_bench(scenario, seed, progress=lambda f: None)
+    try:
+        bench = trial.run_bench(scenario, seed, progress=lambda f: None)
+    except BenchFailure as exc:
+        raise SeedFailed(seed, str(exc)) from exc
     out: dict[str, Any] = {"seed": seed, "aids": {}}
     for aids in aid_sets:
-        run = trial.navigate_bench(bench, aids, record_cov=nees and aids != "none")
+        try:
+            run = trial.navigate_bench(bench, aids, record_cov=nees and aids != "none")
+        except NavigationDiverged as exc:
+            raise SeedFailed(seed, str(exc)) from exc
         entry: dict[str, Any] = {"metrics": trial.score_run(bench, run, aids)}
         if nees and aids != "none":
             series = nees_series(bench, run, stride=2)

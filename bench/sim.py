@@ -57,6 +57,9 @@ class SimulationDiverged(BenchFailure):
         self.body, self.time_s, self.detail = body, time_s, detail
         super().__init__(f"simulation diverged at t = {time_s:.3f} s in body '{body}': {detail}")
 
+    def __reduce__(self):  # noqa: ANN204 - across a process pool (insbench mc)
+        return type(self), (self.body, self.time_s, self.detail)
+
 
 class DriveFailed(BenchFailure):
     """The car did not drive its course: the driven distance is far short of the plan."""
@@ -68,6 +71,9 @@ class DriveFailed(BenchFailure):
             f"{mujoco.__version__}); a car that stands still usually means that the driver's "
             "commands did not reach the physics"
         )
+
+    def __reduce__(self):  # noqa: ANN204 - across a process pool (insbench mc)
+        return type(self), (self.driven_m, self.planned_m)
 
 
 #: a drive that covers less than this share of its planned distance has failed (the IMU's

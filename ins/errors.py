@@ -15,3 +15,6 @@ class NavigationDiverged(RuntimeError):
             f"navigation diverged at t = {time_s:.3f} s (aids {aids}): the solution is no "
             "longer finite; check the log's samples and its IMU error model"
         )
+
+    def __reduce__(self):  # noqa: ANN204 - across a process pool
+        return type(self), (self.time_s, self.aids)

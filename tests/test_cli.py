@@ -491,6 +491,37 @@ def test_bad_imu_delay_is_a_one_line_error(static_trial, tmp_path, capsys, delay
     assert "--imu-delay-s" in err and err.count("\n") == 1
 
 
+def test_a_failed_seed_of_a_pooled_mc_is_one_line_naming_it(tmp_path, monkeypatch, capsys):
+    """A seed's failure crosses the process pool (it was a BrokenProcessPool traceback: the
+    failures did not unpickle) and names the seed."""
+    from bench.car import Car
+
+    monkeypatch.setattr(Car, "set_controls", lambda self, data, sl, sr, drive: None)  # forked
+    short = ["course.side_m=20", "course.corner_radius_m=2", "drive.laps=1"]
+    sets = [x for s in short for x in ("--set", s)]
+    args = ["mc", "--scenario", "triangle-3", *sets, "--seeds", "2", "--workers", "2"]
+    assert main([*args, "--aids", "zupt", "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("insbench mc: failed: seed ") and "the car drove" in err, err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_the_failures_cross_a_process_boundary():
+    import pickle
+
+    from bench.montecarlo import SeedFailed
+    from bench.sim import DriveFailed, SimulationDiverged
+    from ins.errors import NavigationDiverged
+
+    failures = (
+        SimulationDiverged("chassis", 12.5, "nan in qacc"), DriveFailed(0.2, 51.8),
+        NavigationDiverged(49.9, "zupt"), SeedFailed(7, "navigation diverged"),
+    )  # fmt: skip
+    for exc in failures:
+        back = pickle.loads(pickle.dumps(exc))
+        assert type(back) is type(exc) and str(back) == str(exc) and vars(back) == vars(exc)
+
+
 def test_a_failed_drive_is_one_line_and_exit_1(tmp_path, monkeypatch, capsys):
     from bench.car import Car
 
