@@ -265,10 +265,14 @@ def run_mc(
         for s in list(todo):
             f = seed_file(out, s)
             if f.is_file():
-                r = json.loads(f.read_text())
-                has_nees = all("nees" in r["aids"][a] for a in aid_sets if a != "none")
-                same = r.get("fingerprint") == stamp
-                if same and set(aid_sets) <= set(r["aids"]) and (not nees or has_nees):
+                try:
+                    r = json.loads(f.read_text())
+                    stored = r["aids"]
+                except (ValueError, KeyError, TypeError):
+                    continue  # not a seed result (written over by hand?): run it again
+                if r.get("fingerprint") != stamp or not set(aid_sets) <= set(stored):
+                    continue  # another scenario or version, or an aid set it lacks
+                if not nees or all("nees" in stored[a] for a in aid_sets if a != "none"):
                     done[s] = r
                     todo.remove(s)
     workers = workers or min(len(todo), os.cpu_count() or 1) or 1

@@ -425,6 +425,22 @@ def test_bad_log_spec_is_a_one_line_error(static_trial, tmp_path, capsys):
     assert "bogus" in capsys.readouterr().err
 
 
+def test_mc_resumes_with_a_new_aid_set_and_over_a_spoilt_seed_file(tmp_path):
+    """Resumed --nees with an aid set the stored seeds lack (a KeyError traceback), or over a
+    seed file that is not a result: those seeds are run again, the others reused."""
+    base = ["mc", "--scenario", "static-60", "--seeds", "2", "--nees", "--workers", "1"]
+    out = ["--out", str(tmp_path)]
+    assert main([*base, "--aids", "zupt", *out]) == 0
+    one, two = tmp_path / "trials" / "seed-0001.json", tmp_path / "trials" / "seed-0002.json"
+    assert main([*base, "--aids", "zupt,paper", *out]) == 0
+    assert set(json.loads(one.read_text())["aids"]) == {"zupt", "paper"}
+    stamp = two.stat().st_mtime_ns
+    one.write_text("{not json")
+    assert main([*base, "--aids", "zupt,paper", *out]) == 0
+    assert set(json.loads(one.read_text())["aids"]) == {"zupt", "paper"}
+    assert two.stat().st_mtime_ns == stamp  # reused
+
+
 def test_mc_writes_a_summary_and_resumes(tmp_path):
     args = [
         "mc",
