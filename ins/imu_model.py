@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -131,7 +131,13 @@ class ImuErrorModel:
                 raise ValueError(
                     f"error_model.{k}: unknown key; expected one of {', '.join(sorted(names))}"
                 )
-        return cls(**{k: tuple(v) for k, v in data.items()})
+        required = [f.name for f in fields(cls) if f.default is MISSING]
+        missing = [k for k in required if k not in data]
+        if missing:
+            raise ValueError(
+                f"error_model: missing {', '.join(missing)} (3 numbers each, x, y, z)"
+            )
+        return cls(**{k: tuple(v) if isinstance(v, (list, tuple)) else v for k, v in data.items()})
 
     def to_dict(self) -> dict[str, list[float]]:
         """Plain-data form, for JSON."""

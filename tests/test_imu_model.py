@@ -52,3 +52,15 @@ def test_quantisation_keys_round_trip_and_are_validated():
     assert ImuErrorModel.from_dict(m.to_dict()) == m
     with pytest.raises(ValueError, match="accel_quantisation_m_s2"):
         _model((-0.1, 0.0, 0.0), (0.01, 0.01, 0.01))
+
+
+def test_a_mapping_that_lacks_keys_or_numbers_is_refused_by_name():
+    # A log spec's [error_model] table with one key was a TypeError traceback.
+    full = _model((0.02, 0.02, 0.03), (0.01, 0.01, 0.01)).to_dict()
+    part = {k: full[k] for k in ("gyro_noise_density_rad_s_rthz", "accel_bias_drift_m_s2")}
+    with pytest.raises(ValueError, match=r"missing gyro_bias_turn_on_rad_s, .*accel_bias_corr"):
+        ImuErrorModel.from_dict(part)
+    with pytest.raises(ValueError, match=r"gyro_noise_density_rad_s_rthz = 0.001: expected 3"):
+        ImuErrorModel.from_dict({**full, "gyro_noise_density_rad_s_rthz": 1e-3})
+    with pytest.raises(ValueError, match="error_model.warp: unknown key"):
+        ImuErrorModel.from_dict({**full, "warp": [1, 2, 3]})
