@@ -585,7 +585,19 @@ def read_log_spec(imu_path: str, spec_path: str) -> Any:
     site = spec.get("site")
     lla = None
     if site is not None:
-        lla = (np.deg2rad(site["lat_deg"]), np.deg2rad(site["lon_deg"]), float(site["alt_m"]))
+        keys = {"lat_deg": (-89.0, 89.0), "lon_deg": (-180.0, 180.0), "alt_m": (-1e3, 1e5)}
+        if not isinstance(site, dict):
+            raise ConfigError("site", site, "a [site] table of lat_deg, lon_deg, alt_m")
+        for k in site:
+            if k not in keys:
+                raise ConfigError(f"site.{k}", site[k], "a site key: lat_deg, lon_deg, alt_m")
+        vals = []
+        for k, (lo, hi) in keys.items():
+            v = site.get(k)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+                raise ConfigError(f"site.{k}", v, f"a number from {lo:g} to {hi:g}")
+            vals.append(float(v))
+        lla = (np.deg2rad(vals[0]), np.deg2rad(vals[1]), vals[2])
     return ins_io.read_csv_log(
         imu_path,
         columns,

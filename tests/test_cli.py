@@ -616,3 +616,26 @@ def test_an_aid_whose_log_is_missing_is_named(static_trial, tmp_path, capsys):
     assert main([*args, "--aids", "zupt+odo"]) == 2
     err = capsys.readouterr().err
     assert "aid 'odo' needs odometer.csv beside the log" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "site, needle",
+    [
+        ("lon_deg = 127.0\nalt_m = 50.0", "site.lat_deg = None: expected a number"),
+        ('lat_deg = 37.0\nlon_deg = 127.0\nalt_m = "high"', "site.alt_m = 'high'"),
+        ("lat_deg = 37.0\nlon_deg = 190.0\nalt_m = 50.0", "site.lon_deg = 190: expected"),
+        ("lat_deg = 37.0\nlon_deg = 127.0\nalt_m = 5.0\nheight = 3", "site.height = 3"),
+        ("lat_deg = 37.0\nlon_deg = 127.0", "site.alt_m = None"),
+    ],
+)
+def test_a_log_spec_site_is_checked_key_by_key(static_trial, tmp_path, capsys, site, needle):
+    # a [site] without lat_deg was a KeyError traceback, a text alt_m a bare float() error
+    (tmp_path / "spec.toml").write_text(
+        f'sample_kind = "point"\nerror_model = "paper"\n[site]\n{site}\n'
+        '[columns]\nt = "t"\ngyro = ["gyro_x", "gyro_y", "gyro_z"]\n'
+        'accel = ["accel_x", "accel_y", "accel_z"]\n'
+    )
+    args = ["nav", str(static_trial / "imu.csv"), "--log-spec", str(tmp_path / "spec.toml")]
+    assert main([*args, "--out", str(tmp_path / "o"), "--init-yaw-deg", "0"]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1, err
