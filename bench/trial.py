@@ -413,8 +413,8 @@ def _vehicle_value(v: Any) -> Any:
     else becomes a float.
     """
     if isinstance(v, list):
-        return tuple(float(x) for x in v)
-    return v if isinstance(v, str) else float(v)
+        return tuple(float(x) if isinstance(x, (int, float)) else x for x in v)
+    return v if isinstance(v, (str, bool)) or not isinstance(v, (int, float)) else float(v)
 
 
 def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:
@@ -488,11 +488,18 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     from ins.aids import AidConfig, second_order_weights
 
     vehicle = log.meta.get("vehicle", {})
+    for k in vehicle:
+        if k not in VEHICLE_KEYS and k != "nhc_lever_b_m":
+            known = ", ".join(("nhc_lever_b_m", *VEHICLE_KEYS))
+            raise ValueError(f"{args.imu}: imu.json vehicle.{k}: unknown; expected one of {known}")
     if vehicle:
-        aux["aid_config"] = AidConfig(
-            nhc_lever_b=tuple(float(v) for v in vehicle.get("nhc_lever_b_m", (0.0, 0.0, 0.0))),
-            **{k: _vehicle_value(v) for k, v in vehicle.items() if k in VEHICLE_KEYS},
-        )
+        try:
+            aux["aid_config"] = AidConfig(
+                nhc_lever_b=_vehicle_value(vehicle.get("nhc_lever_b_m", [0.0, 0.0, 0.0])),
+                **{k: _vehicle_value(v) for k, v in vehicle.items() if k in VEHICLE_KEYS},
+            )
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{args.imu}: imu.json vehicle: {exc}") from None
     if getattr(args, "second_order", None) is not None:
         second_order_weights(args.second_order, "--second-order")
         aux["aid_config"] = dataclasses.replace(

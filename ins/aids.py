@@ -23,8 +23,10 @@ the filter's 1-sigma of every state, the innovation log, and writers for
 from __future__ import annotations
 
 import csv
+import math
+import numbers
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -210,6 +212,25 @@ class AidConfig:
     #: (ins.measurements.body_velocity_second_order; SECOND_ORDER): a heading error psi
     #: shortens the forward speed along the estimated track by v (1 - cos psi).
     second_order: str = "mean"
+
+    #: numeric fields that may be negative (slip coefficients, a lever arm)
+    _SIGNED = frozenset({"nhc_slip_s", "odo_slip_s", "nhc_lever_b"})
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(f.default, (str, bool)):  # names are checked where they are parsed
+                if not isinstance(v, type(f.default)):
+                    raise ValueError(f"{f.name} = {v!r}: expected a {type(f.default).__name__}")
+                continue
+            nums = v if isinstance(v, tuple) else (v,)
+            if isinstance(f.default, tuple) and len(nums) != len(f.default):
+                raise ValueError(f"{f.name} = {v!r}: expected {len(f.default)} numbers")
+            ok = all(isinstance(x, numbers.Real) and not isinstance(x, bool) for x in nums)
+            if not ok or not all(math.isfinite(x) for x in nums):
+                raise ValueError(f"{f.name} = {v!r}: expected finite numbers")
+            if f.name not in self._SIGNED and any(x < 0 for x in nums):
+                raise ValueError(f"{f.name} = {v!r}: expected numbers >= 0")
 
 
 @dataclass(frozen=True)

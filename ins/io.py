@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import csv
 import json
+import numbers
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -184,7 +185,8 @@ def validate_time(
         raise LogError(
             f"{source}: time goes backwards at {at(i)}: t = {t[i]:.9g} s after {t[i - 1]:.9g} s"
         )
-    if rate_hz is not None and not (np.isfinite(rate_hz) and rate_hz > 0):
+    ok = isinstance(rate_hz, numbers.Real) and not isinstance(rate_hz, bool)
+    if rate_hz is not None and not (ok and np.isfinite(rate_hz) and rate_hz > 0):
         raise LogError(f"{source}: rate_hz = {rate_hz!r}: expected a number > 0")
     dt = 1.0 / rate_hz if rate_hz is not None else float(np.median(d))
     k = np.flatnonzero(np.abs(d - dt) > tol * dt)

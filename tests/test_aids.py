@@ -643,6 +643,20 @@ def test_a_noiseless_run_has_zero_error_and_converges_from_an_offset(drive):
 # --- aid-set parsing and wiring -------------------------------------------------------------
 
 
+def test_an_aid_config_refuses_bad_numbers_by_name():
+    assert aids.AidConfig(nhc_slip_s=-0.011, nhc_lever_b=(-1.0, 0.0, 0.5)).nhc_slip_s == -0.011
+    for kw, match in [
+        ({"zupt_sigma_m_s": -1.0}, "zupt_sigma_m_s = -1.0: expected numbers >= 0"),
+        ({"nhc_interval_s": float("nan")}, "nhc_interval_s = nan: expected finite numbers"),
+        ({"nhc_sigma_m_s": (0.01, 0.02, 0.03)}, "nhc_sigma_m_s .*: expected 2 numbers"),
+        ({"zupt_interval_s": "0.4"}, "zupt_interval_s = '0.4': expected finite numbers"),
+        ({"odo_noise": 3.0}, "odo_noise = 3.0: expected a str"),
+        ({"odo_interval_mean": 1}, "odo_interval_mean = 1: expected a bool"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            aids.AidConfig(**kw)
+
+
 def test_parse_aids():
     assert aids.parse_aids("none") == frozenset()
     assert aids.parse_aids("zupt+nhc+odo") == {"zupt", "nhc", "odo"}

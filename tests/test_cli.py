@@ -639,3 +639,24 @@ def test_a_log_spec_site_is_checked_key_by_key(static_trial, tmp_path, capsys, s
     assert main([*args, "--out", str(tmp_path / "o"), "--init-yaw-deg", "0"]) == 2
     err = capsys.readouterr().err
     assert needle in err and err.count("\n") == 1, err
+
+
+@pytest.mark.parametrize(
+    "edit, needle",
+    [
+        (lambda m: m.update(rate_hz="fast"), "rate_hz = 'fast': expected a number > 0"),
+        (lambda m: m["vehicle"].update(bogus=1), "imu.json vehicle.bogus: unknown"),
+        (lambda m: m["vehicle"].update(zupt_sigma_m_s=-1), "vehicle: zupt_sigma_m_s = -1.0"),
+        (lambda m: m["vehicle"].update(nhc_sigma_m_s=[1, 2, 3]), "expected 2 numbers"),
+    ],
+)
+def test_a_bad_imu_json_is_one_line_naming_the_key(static_trial, tmp_path, capsys, edit, needle):
+    # a text rate_hz was a TypeError traceback; the vehicle block's keys and values went unread
+    meta = json.loads((static_trial / "imu.json").read_text())
+    edit(meta)
+    (tmp_path / "imu.json").write_text(json.dumps(meta))
+    shutil.copy(static_trial / "imu.csv", tmp_path / "imu.csv")
+    args = ["nav", str(tmp_path / "imu.csv"), "--out", str(tmp_path / "o"), "--init-yaw-deg", "0"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1, err
