@@ -217,10 +217,11 @@ def _cmd_trial(args: argparse.Namespace) -> int:
     out = _out_dir(args, "metrics.json")
     result = trial.run_trial(scenario, args.seed, out, figures=not args.no_figures)
     m = result.metrics
-    drift = m["drift_pct"] if m["drift_pct"] is not None else float("nan")
+    # no drift per distance for a car that did not move (static-60)
+    drift = "-" if m["drift_pct"] is None else f"{m['drift_pct']:.2f} %"
     sys.stderr.write(
         f"{scenario.name} seed {args.seed}: 2drms {m['twodrms_m']:.3f} m, "
-        f"final {m['final_error_m']:.3f} m, drift {drift:.2f} % -> {args.out}\n"
+        f"final {m['final_error_m']:.3f} m, drift {drift} -> {args.out}\n"
     )
     return 0
 
