@@ -409,12 +409,15 @@ VEHICLE_KEYS = (
 def _vehicle_value(v: Any) -> Any:
     """Return an AidConfig value from imu.json's "vehicle" block.
 
-    A list becomes a tuple of floats, a string stays (``estimate_*``), anything
-    else becomes a float.
+    A number becomes a float and a list a tuple (of floats where numbers); anything else
+    (a name, or a value of the wrong kind) is kept, for AidConfig to take or to refuse by
+    its field's name.
     """
-    if isinstance(v, list):
-        return tuple(float(x) if isinstance(x, (int, float)) else x for x in v)
-    return v if isinstance(v, (str, bool)) or not isinstance(v, (int, float)) else float(v)
+
+    def num(x: Any) -> Any:
+        return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else x
+
+    return tuple(num(x) for x in v) if isinstance(v, list) else num(v)
 
 
 def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:
