@@ -660,3 +660,11 @@ def test_a_bad_imu_json_is_one_line_naming_the_key(static_trial, tmp_path, capsy
     assert main(args) == 2
     err = capsys.readouterr().err
     assert needle in err and err.count("\n") == 1, err
+
+
+def test_a_static_trial_prints_no_drift_per_distance(tmp_path, capsys):
+    args = ["trial", "--scenario", "static-60", "--seed", "2", "--no-figures"]
+    assert main([*args, "--out", str(tmp_path)]) == 0
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert line.startswith("static-60 seed 2: 2drms ") and line.endswith(f"drift - -> {tmp_path}")
+    assert json.loads((tmp_path / "metrics.json").read_text())["drift_pct"] is None
