@@ -295,17 +295,9 @@ def gyro_sample_sigma(model: ImuErrorModel, dt: float) -> Array:
     return np.asarray(model.sample_sigmas(dt)[0], float)
 
 
-def _seconds(config: AidConfig, key: str) -> float:
-    """Return ``config.<key>``, a number of seconds >= 0 (else a ValueError naming it)."""
-    v = getattr(config, key)
-    if not v >= 0.0:
-        raise ValueError(f"{key} = {v!r}: expected a number of seconds >= 0")
-    return float(v)
-
-
 def _every(config: AidConfig, key: str, dt: float) -> int:
     """Return the samples between updates ``config.<key>`` seconds apart (at least 1)."""
-    return max(1, int(round(_seconds(config, key) / dt)))
+    return max(1, int(round(float(getattr(config, key)) / dt)))
 
 
 def _spaced_within_runs(still: ArrayLike, every: int) -> NDArray[np.bool_]:
@@ -400,7 +392,7 @@ def build_schedule(
     if names & {"paper", "zupt"}:
         s.vel_flag[:] = _spaced_within_runs(still, _every(config, "zupt_interval_s", dt))
         s.vel_sigma[:] = config.zupt_sigma_m_s
-        window_s = _seconds(config, "rest_noise_window_s")
+        window_s = float(config.rest_noise_window_s)
         if window_s > 0.0:
             q = rest_accel_noise(accel, dt, window_s, model)
             s.still_q_a[still] = q[still]
@@ -415,10 +407,6 @@ def build_schedule(
         s.nhc_flag[:] = np.logical_not(still) & (np.arange(n) % every == 0)
         s.nhc_sigma = np.asarray(config.nhc_sigma_m_s, float)
         s.nhc_sigma_speed = np.asarray(config.nhc_sigma_per_speed, float)
-        if s.nhc_sigma_speed.shape != (2,) or np.any(~(s.nhc_sigma_speed >= 0.0)):
-            raise ValueError(
-                f"nhc_sigma_per_speed = {config.nhc_sigma_per_speed!r}: expected two numbers >= 0"
-            )
         s.nhc_lever = np.asarray(config.nhc_lever_b, float)
         s.nhc_slip = np.array([float(config.nhc_slip_s)])
     s.second_order = second_order_weights(config.second_order)
@@ -446,14 +434,8 @@ def build_schedule(
                 f"odo_noise = {config.odo_noise!r}: expected one of {', '.join(ODO_NOISE)}"
             )
         ticks = config.odo_noise == "ticks"
-        roll = np.asarray(config.odo_roll_sigma, float).reshape(-1)
+        roll = np.asarray(config.odo_roll_sigma, float)
         tau = float(config.odo_roll_tau_s)
-        if roll.shape != (2,) or np.any(~(roll >= 0.0)):
-            raise ValueError(
-                f"odo_roll_sigma = {config.odo_roll_sigma!r}: expected two numbers >= 0"
-            )
-        if not tau >= 0.0:
-            raise ValueError(f"odo_roll_tau_s = {tau!r}: expected a number of seconds >= 0")
         if ticks and tau > 0.0 and roll.any():
             s.odo_roll = np.r_[roll, tau]
         s.odo_scale = np.array([float(odometer.scale_sigma)])
@@ -505,9 +487,7 @@ def _aid_param_priors(s: Schedule, config: AidConfig) -> None:
         ("nhc_param_sigma", config.nhc_param_sigma, (AID_PARAMS["nhc_x"], AID_PARAMS["nhc_slip"])),
         ("odo_param_sigma", config.odo_param_sigma, (AID_PARAMS["odo_y"], AID_PARAMS["odo_turn"])),
     ):  # fmt: skip
-        v = np.asarray(sig, float).reshape(-1)
-        if v.shape != (2,) or not np.all(v >= 0.0):
-            raise ValueError(f"{key} = {sig!r}: expected two numbers >= 0")
+        v = np.asarray(sig, float)
         for i, c in enumerate((a, b)):
             if c in est and not v[i] > 0.0:
                 raise ValueError(
