@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from bench.config import dumps_toml, to_dict
+from bench.config import dumps_toml, param, to_dict
 from bench.rng import stream
 from bench.scenario import Scenario
 from bench.truth import truth_track
@@ -542,6 +542,15 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     return metrics
 
 
+@dataclass(frozen=True)
+class LogSite:
+    """A foreign log's ``[site]`` (the log spec's): where its IMU starts, anywhere on Earth."""
+
+    lat_deg: float = param(0.0, "geodetic latitude", unit="deg", ge=-89.0, le=89.0)
+    lon_deg: float = param(0.0, "longitude", unit="deg", ge=-180.0, le=180.0)
+    alt_m: float = param(0.0, "ellipsoidal height", unit="m", ge=-1e3, le=1e5)
+
+
 def read_log_spec(imu_path: str, spec_path: str) -> Any:
     """Read a foreign IMU CSV described by a log-spec TOML (columns, units, kind, site, errors).
 
@@ -564,7 +573,7 @@ def read_log_spec(imu_path: str, spec_path: str) -> Any:
         gyro_sign = [1, -1, -1]        # e.g. a FLU sensor read as FRD
         accel_sign = [1, -1, -1]
     """
-    from bench.config import ConfigError, load_toml
+    from bench.config import ConfigError, from_dict, load_toml
     from ins import io as ins_io
     from ins.imu_model import ImuErrorModel
 
@@ -595,19 +604,12 @@ def read_log_spec(imu_path: str, spec_path: str) -> Any:
     site = spec.get("site")
     lla = None
     if site is not None:
-        keys = {"lat_deg": (-89.0, 89.0), "lon_deg": (-180.0, 180.0), "alt_m": (-1e3, 1e5)}
-        if not isinstance(site, dict):
-            raise ConfigError("site", site, "a [site] table of lat_deg, lon_deg, alt_m")
-        for k in site:
-            if k not in keys:
-                raise ConfigError(f"site.{k}", site[k], "a site key: lat_deg, lon_deg, alt_m")
-        vals = []
-        for k, (lo, hi) in keys.items():
-            v = site.get(k)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
-                raise ConfigError(f"site.{k}", v, f"a number from {lo:g} to {hi:g}")
-            vals.append(float(v))
-        lla = (np.deg2rad(vals[0]), np.deg2rad(vals[1]), vals[2])
+        # validated as every config table is; no key defaults (a log's site is its own)
+        for k in ("lat_deg", "lon_deg", "alt_m"):
+            if isinstance(site, dict) and k not in site:
+                raise ConfigError(f"site.{k}", None, "a number (the log's site has no default)")
+        where = from_dict(LogSite, site, "site.")
+        lla = (np.deg2rad(where.lat_deg), np.deg2rad(where.lon_deg), where.alt_m)
     return ins_io.read_csv_log(
         imu_path,
         columns,
