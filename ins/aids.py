@@ -1019,13 +1019,11 @@ def write_odometer_csv(path, data: OdometerData) -> None:
 
 def read_odometer_csv(path) -> OdometerData:
     """Read :func:`write_odometer_csv` output."""
-    lever, a = _read_rows(path, 3)
-    with open(path, encoding="utf-8") as fh:
-        first = fh.readline()
+    first, lever, a = _read_rows(path, 3)
+
     def key(name: str) -> float:
-        if f"{name} =" not in first:
-            return 0.0
-        return float(first.split(f"{name} =", 1)[1].split(";", 1)[0])
+        text = _header_value(first, name)
+        return 0.0 if text is None else float(text)
 
     return OdometerData(
         a[:, 0], a[:, 1], a[:, 2], lever, scale_sigma=key("scale_sigma"),
@@ -1049,7 +1047,7 @@ def write_gnss_csv(path, data: GnssData) -> None:
 
 def read_gnss_csv(path) -> GnssData:
     """Read :func:`write_gnss_csv` output."""
-    lever, a = _read_rows(path, 7)
+    _, lever, a = _read_rows(path, 7)
     lla = np.column_stack([np.radians(a[:, 1]), np.radians(a[:, 2]), a[:, 3]])
     return GnssData(a[:, 0], lla, a[:, 4:7], lever)
 
@@ -1071,21 +1069,9 @@ def read_mark_csv(path) -> MarkData:
     """Read :func:`write_mark_csv` output (no rows: a run that never passed the mark)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # loadtxt on a file without rows
-        lever, a = _read_rows(path, 1)
-    with open(path, encoding="utf-8") as fh:
-        first = fh.readline()
-
-    def triple(name: str) -> list[float]:
-        if f"{name} =" not in first:
-            raise ValueError(f"{path}: expected '{name} = [a, b, c]' in the first line")
-        text = first.split(f"{name} =", 1)[1].split(";", 1)[0].strip()
-        vals = [float(v) for v in text.strip("[]").split(",")]
-        if len(vals) != 3 or not all(np.isfinite(vals)):
-            raise ValueError(f"{path}: {name} = {text}: expected 3 finite numbers")
-        return vals
-
-    lat, lon, alt = triple("lla_deg_deg_m")
-    sigma = triple("sigma_ned_m")
+        first, lever, a = _read_rows(path, 1)
+    lat, lon, alt = _header_triple(first, "lla_deg_deg_m", path)
+    sigma = _header_triple(first, "sigma_ned_m", path)
     if min(sigma) <= 0:
         raise ValueError(f"{path}: sigma_ned_m = {sigma}: expected 3 numbers > 0")
     lla = np.array([np.radians(lat), np.radians(lon), alt])
@@ -1100,17 +1086,32 @@ def _write_rows(path, comment: str, header: list[str], a: Array, fmt=None) -> No
     atomic_write(path, write)
 
 
-def _read_rows(path, ncol: int) -> tuple[tuple[float, float, float], Array]:
+def _read_rows(path, ncol: int) -> tuple[str, tuple[float, float, float], Array]:
+    """Return an aiding log's first line, the lever arm it names and its rows (k, ``ncol``)."""
     with open(path, encoding="utf-8") as fh:
         first = fh.readline()
     if not first.startswith("# lever_b_m = "):
         raise ValueError(f"{path}: expected a first line '# lever_b_m = [x, y, z]'")
-    text = first.split("=", 1)[1].split(";", 1)[0]
-    vals = [float(v) for v in text.strip().strip("[]").split(",")]
-    if len(vals) != 3:
-        raise ValueError(f"{path}: lever_b_m = {text.strip()}: expected 3 numbers")
-    lever = (vals[0], vals[1], vals[2])
+    lever = _header_triple(first, "lever_b_m", path)
     a = np.loadtxt(path, delimiter=",", skiprows=2, ndmin=2)
     if a.shape[1] != ncol:
         raise ValueError(f"{path}: {a.shape[1]} columns, expected {ncol}")
-    return lever, a
+    return first, lever, a
+
+
+def _header_value(first: str, name: str) -> str | None:
+    """Return the text of ``name = ...`` in a log's first line, up to a ';' (None: absent)."""
+    if f"{name} =" not in first:
+        return None
+    return first.split(f"{name} =", 1)[1].split(";", 1)[0].strip()
+
+
+def _header_triple(first: str, name: str, path) -> tuple[float, float, float]:
+    """Return the three finite numbers ``name = [a, b, c]`` of an aiding log's first line."""
+    text = _header_value(first, name)
+    if text is None:
+        raise ValueError(f"{path}: expected '{name} = [a, b, c]' in the first line")
+    vals = [float(v) for v in text.strip("[]").split(",")]
+    if len(vals) != 3 or not all(np.isfinite(vals)):
+        raise ValueError(f"{path}: {name} = {text}: expected 3 finite numbers")
+    return vals[0], vals[1], vals[2]
