@@ -578,13 +578,11 @@ def test_nav_takes_the_second_order_from_imu_json_or_the_flag(
 
 def test_a_navigation_that_diverges_is_exit_1_and_writes_nothing(static_trial, tmp_path, capsys):
     # a corrupt sample (a gyro reading of 1e300 rad/s, finite, so the reader takes it)
-    rows = list(csv.reader(open(static_trial / "imu.csv")))
-    head = next(i for i, r in enumerate(rows) if r and r[0] == "t")
-    rows[head + 1001][1] = "1e300"
-    log = tmp_path / "imu.csv"
-    with open(log, "w", newline="") as f:
-        csv.writer(f).writerows(rows)
-    shutil.copy(static_trial / "imu.json", tmp_path / "imu.json")
+    def glitch(lines):
+        row = lines[1001].split(",")  # line 0 is the header: the sample at t = 50 s
+        return lines[:1001] + [",".join([row[0], "1e300", *row[2:]])] + lines[1002:]
+
+    log = _corrupt(static_trial, tmp_path / "log", glitch)
     out = tmp_path / "nav"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow on the way
@@ -610,9 +608,8 @@ def test_nav_on_a_trial_log_takes_the_mark_passes_beside_it(tmp_path):
 
 
 def test_an_aid_whose_log_is_missing_is_named(static_trial, tmp_path, capsys):
-    shutil.copy(static_trial / "imu.csv", tmp_path / "imu.csv")
-    shutil.copy(static_trial / "imu.json", tmp_path / "imu.json")
-    args = ["nav", str(tmp_path / "imu.csv"), "--out", str(tmp_path / "n"), "--init-yaw-deg", "0"]
+    log = _corrupt(static_trial, tmp_path / "alone", lambda lines: lines)  # no odometer.csv
+    args = ["nav", str(log), "--out", str(tmp_path / "n"), "--init-yaw-deg", "0"]
     assert main([*args, "--aids", "zupt+odo"]) == 2
     err = capsys.readouterr().err
     assert "aid 'odo' needs odometer.csv beside the log" in err and err.count("\n") == 1
