@@ -117,12 +117,19 @@ def gnss_fixes(
 
 
 def emit(truth, seed: int, config: GnssConfig | None = None):
-    """GNSS fixes of a :class:`bench.truth.Truth` as :class:`ins.aids.GnssData`."""
+    """GNSS fixes of a :class:`bench.truth.Truth` as :class:`ins.aids.GnssData`.
+
+    The data name their correlated error as the receiver's model does (its sigma and
+    correlation time), which the filter then estimates.
+    """
     from ins.aids import GnssData
 
     cfg = GnssConfig() if config is None else config
     f = gnss_fixes(truth.t, truth.lla, truth.q_nb, cfg, seed)
-    return GnssData(f.t, f.lla, f.sigma_m, f.lever_b)
+    return GnssData(
+        f.t, f.lla, f.sigma_m, f.lever_b,
+        corr_sigma_m=tuple(map(float, cfg.sigma_corr_m)), corr_time_s=float(cfg.corr_time_s),
+    )  # fmt: skip
 
 
 def mark_passes(

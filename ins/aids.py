@@ -259,6 +259,12 @@ class GnssData:
     lla: ArrayLike
     sigma: ArrayLike = (2.0, 2.0, 4.0)
     lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: IMU to the antenna, m
+    #: the part of ``sigma`` that is one slow error common to neighbouring fixes (multipath,
+    #: atmosphere): a first-order Gauss-Markov error per axis of this 1-sigma, N, E, D m,
+    #: and correlation time ``corr_time_s`` s, which the filter estimates
+    #: (ins.consider.GNSS_ERR). 0: the fixes' errors are independent.
+    corr_sigma_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    corr_time_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -468,6 +474,9 @@ def build_schedule(
         s.gnss_lla[j] = np.asarray(gnss.lla, float).reshape(-1, 3)[kept]
         s.gnss_sigma[j] = np.broadcast_to(np.asarray(gnss.sigma, float), (kept.size, 3))[kept]
         s.gnss_lever = np.asarray(gnss.lever_b, float)
+        corr = np.asarray(gnss.corr_sigma_m, float).reshape(3)
+        if float(gnss.corr_time_s) > 0.0 and corr.any():
+            s.gnss_corr = np.r_[corr, float(gnss.corr_time_s)]
     if "mark" in names and mark is not None:
         _, j = sample_index(t, mark.t, tol)
         s.mark_flag[j] = True
@@ -1032,13 +1041,18 @@ def read_odometer_csv(path) -> OdometerData:
 
 
 def write_gnss_csv(path, data: GnssData) -> None:
-    """gnss.csv: ``t_s, lat_deg, lon_deg, alt_m, sigma_n_m, sigma_e_m, sigma_d_m``."""
+    """gnss.csv: ``t_s, lat_deg, lon_deg, alt_m, sigma_n_m, sigma_e_m, sigma_d_m``.
+
+    The lever arm and the correlated error's sigma and time go in a comment.
+    """
     lla = np.asarray(data.lla, float)
     sig = np.broadcast_to(np.asarray(data.sigma, float), lla.shape)
     a = np.column_stack([data.t, np.degrees(lla[:, 0]), np.degrees(lla[:, 1]), lla[:, 2], sig])
     _write_rows(
         path,
-        f"# lever_b_m = {list(map(float, data.lever_b))}",
+        f"# lever_b_m = {list(map(float, data.lever_b))}; "
+        f"corr_sigma_ned_m = {list(map(float, data.corr_sigma_m))}; "
+        f"corr_time_s = {float(data.corr_time_s)!r}",
         ["t_s", "lat_deg", "lon_deg", "alt_m", "sigma_n_m", "sigma_e_m", "sigma_d_m"],
         a,
         fmt=["%.4f", "%.10f", "%.10f", "%.4f", "%.4f", "%.4f", "%.4f"],
@@ -1046,10 +1060,23 @@ def write_gnss_csv(path, data: GnssData) -> None:
 
 
 def read_gnss_csv(path) -> GnssData:
-    """Read :func:`write_gnss_csv` output."""
-    _, lever, a = _read_rows(path, 7)
+    """Read :func:`write_gnss_csv` output (no correlated error named: independent fixes)."""
+    first, lever, a = _read_rows(path, 7)
     lla = np.column_stack([np.radians(a[:, 1]), np.radians(a[:, 2]), a[:, 3]])
-    return GnssData(a[:, 0], lla, a[:, 4:7], lever)
+    corr: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    if _header_value(first, "corr_sigma_ned_m") is not None:
+        corr = _header_triple(first, "corr_sigma_ned_m", path)
+    text = _header_value(first, "corr_time_s")
+    try:
+        tau = 0.0 if text is None else float(text)
+    except ValueError:
+        tau = math.nan
+    if min(corr) < 0 or not (math.isfinite(tau) and tau >= 0):
+        raise ValueError(
+            f"{path}: corr_sigma_ned_m = {list(corr)}, corr_time_s = {text}: expected "
+            "3 numbers >= 0 and a time >= 0 s"
+        )
+    return GnssData(a[:, 0], lla, a[:, 4:7], lever, corr_sigma_m=corr, corr_time_s=tau)
 
 
 def write_mark_csv(path, data: MarkData) -> None:

@@ -67,8 +67,8 @@ Array = NDArray[np.float64]
 #: (i, j) = (0,1), (0,2), (1,0), (1,2), (2,0), (2,1); 10-12 and 13-18 the same for the
 #: accelerometer (acting on the specific force less the gravity it reads at rest); 19-22
 #: the aid-model parameters (module docstring); 23-25 the odometer's tick rounding and
-#: rolling radius (below).
-N_CONSIDER = 26
+#: rolling radius (below); 26-28 the GNSS fixes' correlated error (below).
+N_CONSIDER = 29
 #: consider indices of the NHC point's model: 19 its forward position error (m, the point
 #: at ``l + (c, 0, 0)``), 20 its slip coefficient error (s, ``v_y = (slip + c) w_z v_x``)
 NHC_POINT, NHC_SLIP = 19, 20
@@ -85,6 +85,11 @@ ODO_TICK, ODO_TICK_NEXT = 23, 24
 #: the odometer's rolling-radius error, m/s (``AidConfig.odo_roll_sigma``): the wheels' speed
 #: less the car's, a Gauss-Markov error (the tyres' radius changes with the load), estimated.
 ODO_ROLL = 25
+#: the GNSS fixes' correlated error, N, E, D m (26-28; ``GnssData.corr_sigma_m``): the slow
+#: part of a receiver's error (multipath, atmosphere), a first-order Gauss-Markov error per
+#: axis, estimated. Without it a fix a second is taken as independent of the last, and the
+#: filter soon claims a position the fixes' common error does not allow.
+GNSS_ERR = 26
 _MIS_PAIRS = np.array([[0, 1], [0, 2], [1, 0], [1, 2], [2, 0], [2, 1]], dtype=np.int64)
 
 

@@ -114,6 +114,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ins import earth
 from ins.consider import (
+    GNSS_ERR,
     N_CONSIDER,
     NHC_POINT,
     NHC_SLIP,
@@ -645,7 +646,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     odo_tick, odo_roll, second_order,
     gnss_flag, gnss_lla,
     gnss_sigma,
-    gnss_lever,
+    gnss_lever, gnss_corr,
     mark_flag, mark_lla, mark_sigma, mark_lever, gate, lever_mem, so_cov,
     out_x, out_bias, out_sig, out_P, log_k, log_type, log_y, log_s, log_nis, log_dx,
 ):  # fmt: skip
@@ -715,6 +716,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     dc = np.zeros(nc)
     hc3, hc2 = np.zeros((3, nc)), np.zeros((2, nc))
     hc_odo = np.zeros((1, nc))
+    hc_gnss = np.zeros((3, nc))
+    gnss_tau = gnss_corr[3]  # the fixes' correlated error (ins.consider.GNSS_ERR), 0: none
     rows_nhc = np.array([1, 2])
     rows_odo = np.array([0])
     q_a_k = np.empty(3)  # this step's accelerometer density^2 (still_q_a at a standstill)
@@ -974,9 +977,25 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             dcm_jit(x, C)
         if gnss_flag[k]:
             position_model(x, C, gnss_lever, gnss_lla[k], gnss_sigma[k], y3, H3, R3)
+            if gnss_tau > 0.0:
+                # The fix carries the receiver's correlated error: z = ... + e, e a
+                # Gauss-Markov state carried here from the last fix in one exact step (the
+                # updates between scale its column as the steps would: they are linear in
+                # it, and none reads its variance), and R keeps the white part of sigma.
+                if not math.isnan(lever_mem[12]):
+                    r = (t[k] - lever_mem[12]) / gnss_tau
+                    for i in range(3):
+                        _gauss_markov_parameter(
+                            pxc, Pcc, c_hat, GNSS_ERR + i, r, gnss_corr[i] * gnss_corr[i]
+                        )
+                lever_mem[12] = t[k]
+                for i in range(3):
+                    y3[i] += c_hat[GNSS_ERR + i]
+                    hc_gnss[i, GNSS_ERR + i] = -1.0
+                    R3[i, i] = max(R3[i, i] - gnss_corr[i] * gnss_corr[i], 0.0)
             nis = _update_c(
-                P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
-                keep_all, est, change, cx3,
+                P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc_gnss, R3, S3, gate, vertical,
+                save, keep_all, est, change, cx3,
             )
             n_log = _log(
                 k, GNSS, y3, S3, nis, change, n_log, log_k, log_type, log_y, log_s,
@@ -1242,8 +1261,9 @@ class ErrorStateFilter:
         #: flags (7, 8: that ZARU comes two samples late), whether the last odometer update
         #: was applied (9: its tick rounding, ins.consider.ODO_TICK, is the next one's), the
         #: forward speed at the odometer point after the previous sample (10; 11: less its
-        #: lever term, the tick model's; NaN before the first)
-        self.lever_mem = np.zeros(12)
+        #: lever term, the tick model's; NaN before the first), the time of the last GNSS
+        #: fix whose correlated error was carried (12; NaN before the first)
+        self.lever_mem = np.zeros(13)
         self.lever_mem[10:] = np.nan
         #: whether an NHC or odometer update was scheduled yet (the reported covariance)
         self.body_aided = False
@@ -1294,6 +1314,11 @@ class ErrorStateFilter:
             self.est[ODO_TICK] = self.est[ODO_TICK_NEXT] = 1.0
         if float(schedule.odo_roll[2]) > 0.0:  # its rolling-radius error, likewise
             self.est[ODO_ROLL] = 1.0
+        gs = slice(GNSS_ERR, GNSS_ERR + 3)
+        if float(schedule.gnss_corr[3]) > 0.0 and not self.est[gs].any():
+            # the fixes' correlated error, estimated from its stationary prior
+            self.est[gs] = 1.0
+            self.Pcc[gs, gs] = np.diag(np.asarray(schedule.gnss_corr[:3], float) ** 2)
         self.body_aided = self.body_aided or bool(
             np.any(schedule.nhc_flag) or np.any(schedule.odo_flag)
         )

@@ -548,7 +548,10 @@ class Schedule:
     odometer's rolling-radius error, a Gauss-Markov error of 1-sigma ``a + b |v_x|`` m/s and
     correlation time s (a, b, tau; tau 0: none; ins.consider.ODO_ROLL), ``second_order``
     (2,) the weights of the NHC's and the odometer's second-order mean and variance
-    (:func:`body_velocity_second_order`; zeros: the linear model), ``mark_lla``
+    (:func:`body_velocity_second_order`; zeros: the linear model), ``gnss_corr`` (4,) the
+    fixes' correlated error, a first-order Gauss-Markov error per axis of 1-sigma N, E, D m
+    (part of ``gnss_sigma``) and correlation time s (tau 0: none, the fixes are white;
+    ins.consider.GNSS_ERR), ``mark_lla``
     (3,), ``mark_sigma`` (3,) m. ``gate`` (4,) rejects an update whose NIS exceeds
     ``gate[dim]`` (inf: never).
     """
@@ -588,6 +591,7 @@ class Schedule:
     gnss_lla: Array = _FILLED
     gnss_sigma: Array = _FILLED
     gnss_lever: Array = _FILLED
+    gnss_corr: Array = _FILLED
     mark_flag: Array = _FILLED
     mark_lla: Array = _FILLED
     mark_sigma: Array = _FILLED
@@ -610,7 +614,7 @@ class Schedule:
         "gyro_sigma": (3, 0.0),
         "odo_lever": (3, 0.0), "odo_mean": (1, 0.0), "odo_scale": (1, 0.0),
         "odo_slip": (1, 0.0), "odo_tick": (1, 0.0), "odo_roll": (3, 0.0), "second_order": (2, 0.0),
-        "gnss_lever": (3, 0.0), "mark_lla": (3, 0.0),
+        "gnss_lever": (3, 0.0), "gnss_corr": (4, 0.0), "mark_lla": (3, 0.0),
         "mark_sigma": (3, 0.05), "mark_lever": (3, 0.0), "gate": (4, np.inf),
     }  # fmt: skip
 
@@ -662,7 +666,8 @@ class Schedule:
             self.odo_sigma, self.odo_lever, self.odo_mean, self.odo_scale, self.odo_slip,
             self.odo_dt, self.odo_chain, self.odo_tick, self.odo_roll, self.second_order,
             self.gnss_flag,
-            self.gnss_lla, self.gnss_sigma, self.gnss_lever, self.mark_flag, self.mark_lla,
+            self.gnss_lla, self.gnss_sigma, self.gnss_lever, self.gnss_corr, self.mark_flag,
+            self.mark_lla,
             self.mark_sigma,
             self.mark_lever, self.gate,
         )  # fmt: skip

@@ -395,6 +395,57 @@ def test_a_rolling_error_is_carried_as_a_gauss_markov_error(encoder_mc):
     assert mean > 1.5, (frac, mean)
 
 
+GNSS_CORR = (np.array([1.0, 1.0, 2.0]), 20.0)  #: a receiver's slow error: sigma N, E, D m, tau s
+
+
+def _correlated_gnss(modelled):
+    """A schedule tweak: the fixes carry a Gauss-Markov error (``GNSS_CORR``) on top of their
+    white noise; ``modelled`` tells the filter of it (``Schedule.gnss_corr``), else it is
+    told only of the fixes' total sigma."""
+
+    def tweak(s, meas, rng):
+        sig, tau = GNSS_CORR
+        k = meas["k_gnss"]
+        phi = np.exp(-np.diff(k * DT, prepend=0.0) / tau)
+        e = np.empty((k.size, 3))
+        e[0] = rng.normal(0, sig)
+        for j in range(1, k.size):
+            e[j] = phi[j] * e[j - 1] + np.sqrt(1 - phi[j] ** 2) * sig * rng.normal(size=3)
+        g = meas["gnss"]
+        s.gnss_lla[k] = earth.lla_from_ned(g[:, 0], g[:, 1], g[:, 2], e)
+        s.gnss_sigma[:] = np.hypot(SIG["gnss"], sig)
+        if modelled:
+            s.gnss_corr[:] = np.r_[sig, tau]
+
+    return tweak
+
+
+@pytest.fixture(scope="module")
+def gnss_mc(drive):
+    return {
+        m: [_run_once(drive, seed, _correlated_gnss(m)) for seed in range(12)]
+        for m in (True, False)
+    }
+
+
+def test_a_gnss_error_common_to_neighbouring_fixes_is_estimated(gnss_mc):
+    # Fixes whose errors share a slow part (multipath, atmosphere): told of it, the filter
+    # estimates it (ins.consider.GNSS_ERR), and the position NEES, the GNSS NIS and the
+    # whiteness of its innovations hold; told only of each fix's total sigma, it takes the
+    # fixes as independent and claims a position their common error does not allow.
+    for block in (slice(0, 3), slice(3, 6), slice(6, 9)):
+        frac, mean = _nees_band_fraction(gnss_mc[True], block)
+        assert frac >= 0.9, (block, frac, mean)
+    nis = _nis_of(gnss_mc[True], "gnss")
+    assert aids.nis_band_fraction(nis.T, 3, runs=nis.shape[0]) >= 0.9, nis.mean()
+    w = _whiteness(gnss_mc[True], "gnss")
+    assert abs(w["correlation"]) < w["bound"], w
+    frac, mean = _nees_band_fraction(gnss_mc[False], slice(0, 3))
+    assert frac < 0.5 and mean > 6.0, (frac, mean)
+    w = _whiteness(gnss_mc[False], "gnss")
+    assert w["correlation"] > w["bound"], w
+
+
 def _standing(n):
     """Stamps (n,), true interval-mean samples (n, 3) and the truth of a car standing still."""
     t = np.arange(1, n + 1) * DT
@@ -901,9 +952,13 @@ def test_aiding_logs_round_trip(tmp_path):
     assert np.allclose(back.speed, odo.speed) and back.lever_b == odo.lever_b
     assert back.scale_sigma == 0.0035 and back.tick_sigma_m == 3.75e-4
     lla = np.column_stack([np.full(3, LAT), np.full(3, LON), [50.0, 51.0, 52.0]])
-    fx = aids.GnssData(np.arange(3.0), lla, (1.0, 1.0, 2.0), (0.0, 0.0, -0.9))
+    fx = aids.GnssData(
+        np.arange(3.0), lla, (1.0, 1.0, 2.0), (0.0, 0.0, -0.9), corr_sigma_m=(0.7, 0.7, 1.5),
+        corr_time_s=60.0,
+    )
     aids.write_gnss_csv(tmp_path / "gnss.csv", fx)
     back = aids.read_gnss_csv(tmp_path / "gnss.csv")
+    assert back.corr_sigma_m == (0.7, 0.7, 1.5) and back.corr_time_s == 60.0
     assert np.allclose(
         earth.ned_from_lla(LAT, LON, 50.0, back.lla),
         earth.ned_from_lla(LAT, LON, 50.0, lla),
@@ -920,6 +975,29 @@ def test_aiding_logs_round_trip(tmp_path):
     (tmp_path / "bad.csv").write_text("# lever_b_m = [0, 0, 0]; sigma_ned_m = [0.1, 0.1, 0]\nt_s\n")
     with pytest.raises(ValueError, match="lla_deg_deg_m"):
         aids.read_mark_csv(tmp_path / "bad.csv")
+
+
+def test_a_gnss_log_names_its_correlated_error_and_the_schedule_takes_it(tmp_path):
+    rows = "t_s,lat_deg,lon_deg,alt_m,sigma_n_m,sigma_e_m,sigma_d_m\n1.0,35,139,50,1,1,2\n"
+    path = tmp_path / "gnss.csv"
+    path.write_text("# lever_b_m = [0, 0, -0.9]\n" + rows)  # an older log: independent fixes
+    old = aids.read_gnss_csv(path)
+    assert old.corr_sigma_m == (0.0, 0.0, 0.0) and old.corr_time_s == 0.0
+    for bad in ("corr_sigma_ned_m = [1, -1, 2]; corr_time_s = 60", "corr_time_s = -5"):
+        path.write_text(f"# lever_b_m = [0, 0, -0.9]; {bad}\n" + rows)
+        with pytest.raises(ValueError, match="corr_time_s = .*expected 3 numbers >= 0"):
+            aids.read_gnss_csv(path)
+    n = 100
+    t = np.arange(1, n + 1) * DT
+    gyro, accel = _true_samples(n)
+    fx = aids.GnssData(t[19::20], np.tile([LAT, LON, ALT], (5, 1)), (1.2, 1.2, 2.5),
+                       corr_sigma_m=(1.0, 1.0, 2.0), corr_time_s=60.0)  # fmt: skip
+    s, _ = aids.build_schedule("gnss", t, gyro, accel, MODEL, gnss=fx)
+    assert np.array_equal(s.gnss_corr, [1.0, 1.0, 2.0, 60.0]) and s.gnss_flag.sum() == 5
+    s, _ = aids.build_schedule(
+        "gnss", t, gyro, accel, MODEL, gnss=dataclasses.replace(fx, corr_time_s=0.0)
+    )
+    assert not s.gnss_corr.any()
 
 
 def test_levelled_initial_covariance_ties_tilt_to_the_accelerometer_bias():
