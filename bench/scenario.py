@@ -220,6 +220,22 @@ class NavConfig:
                 parse(getattr(self, key))
             except ValueError:
                 raise ConfigError(f"nav.{key}", getattr(self, key), expected) from None
+        from ins.pipeline import window_seconds
+
+        # the windows, checked here so that a bad one stops before the drive
+        for key, truth in (("align", True), ("calibrate", False)):
+            text = getattr(self, key)
+            try:
+                sec = 1.0 if truth and text == "truth" else window_seconds(text, key)
+            except ValueError:
+                sec = 0.0
+            if sec == 0.0 and (truth or text != "none"):
+                expected = "static:SECONDS (SECONDS > 0)" + (", or truth" if truth else " or none")
+                raise ConfigError(f"nav.{key}", text, expected)
+        if self.prefilter and self.calibrate == "none":
+            raise ConfigError(
+                "nav.prefilter", True, "a calibration window (nav.calibrate = static:SECONDS)"
+            )
 
 
 @dataclass(frozen=True)

@@ -117,7 +117,7 @@ def nav_options(scenario: Scenario, profile: Any) -> Any:
     yaw = "known" if nav.yaw == "heading" else "gyrocompass"
     return parse_options(
         align, nav.calibrate, nav.aids, nav.vertical, yaw,
-        imu_delay_s(profile, scenario.sim.timestep_s), nav.prefilter,
+        imu_delay_s(profile, scenario.sim.timestep_s), nav.prefilter, prefix="nav.",
     )
 
 
@@ -484,6 +484,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         _delay_arg(args.imu_delay_s)
         if args.imu_delay_s is not None
         else log.meta.get("group_delay_s", 0.0),
+        prefix="--",
     )
     if opts.align_given:
         raise ValueError("--align truth: not available for a log; use static:SECONDS")

@@ -126,8 +126,8 @@ class NavRun:
         return out
 
 
-def _window_spec(text: str, key: str) -> float:
-    """Seconds of a ``static:S`` spec ("none" is 0)."""
+def window_seconds(text: str, key: str) -> float:
+    """Seconds of a ``static:S`` spec ("none" is 0); ``key`` names it in the error."""
     if text == "none":
         return 0.0
     kind, _, sec = text.partition(":")
@@ -171,19 +171,28 @@ def parse_options(
     yaw: str,
     imu_delay_s: float | Sequence[float] = 0.0,
     prefilter: bool = False,
+    *,
+    prefix: str = "",
 ) -> NavOptions:
-    """Options from their command-line strings; errors name the option."""
+    """Options from their command-line strings; errors name the option.
+
+    ``prefix`` is put before each option's name in an error, as the caller spells it
+    (``"nav."`` for a scenario's keys, ``"--"`` for command-line flags).
+    """
+    p = prefix
     if vertical not in strapdown.VERTICAL_MODES:
-        raise ValueError(f"vertical = {vertical!r}: expected one of free, damped, hold")
+        raise ValueError(f"{p}vertical = {vertical!r}: expected one of free, damped, hold")
     if yaw not in ("gyrocompass", "known"):
         raise ValueError(f"yaw = {yaw!r}: expected gyrocompass or known")
     given = align in ("truth", "given")
-    align_s = 0.0 if given else _window_spec(align, "align")
+    align_s = 0.0 if given else window_seconds(align, f"{p}align")
     if not given and align_s == 0.0:
-        raise ValueError(f"align = {align!r}: expected static:SECONDS, or truth")
-    cal_s = _window_spec(calibrate_, "calibrate")
+        raise ValueError(f"{p}align = {align!r}: expected static:SECONDS, or truth")
+    cal_s = window_seconds(calibrate_, f"{p}calibrate")
     if prefilter and cal_s == 0.0:
-        raise ValueError("prefilter: needs a calibration window (calibrate = static:SECONDS)")
+        raise ValueError(
+            f"{p}prefilter: needs a calibration window ({p}calibrate = static:SECONDS)"
+        )
     return NavOptions(align_s, given, yaw, cal_s, aids, vertical, channel_delays(imu_delay_s),
                       prefilter)  # fmt: skip
 

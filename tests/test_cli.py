@@ -103,6 +103,20 @@ def test_nav_on_the_trial_log_reproduces_the_trial(static_trial, tmp_path):
     assert b["twodrms_m"] == pytest.approx(a["twodrms_m"], rel=1e-3, abs=1e-3)
 
 
+def test_nav_says_over_which_times_it_scored_a_shorter_truth(static_trial, tmp_path, capsys):
+    lines = (static_trial / "truth.csv").read_text().splitlines()
+    short = tmp_path / "truth.csv"
+    short.write_text("\n".join(lines[: len(lines) // 2]) + "\n")
+    t_last = float(lines[len(lines) // 2 - 1].split(",")[0])
+    nav = ["nav", str(static_trial / "imu.csv"), "--out", str(tmp_path / "o"), "--truth",
+           str(short), *_trial_init(static_trial)]  # fmt: skip
+    assert main(nav) == 0
+    m = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert m["t_end_s"] <= t_last + 1e-9 and m["t_end_s"] > t_last - 0.1
+    err = capsys.readouterr().err
+    assert f"scored over t = {m['t_start_s']:.2f} .. {m['t_end_s']:.2f} s" in err, err
+
+
 def test_nav_on_the_trial_log_estimates_what_the_trial_estimated(tmp_path):
     """imu.json carries nav.estimate_scale_factors: both metrics.json report the estimate.
 
@@ -202,6 +216,10 @@ def test_aided_nav_after_unusable_gyrocompass_is_refused(static_trial, tmp_path,
         (["mc", "--aids", "zupt,zupt"], "--aids"),
         (["mc", "--aids", "zupt,warp"], "unknown aid 'warp'"),
         (["render", "--t", "10", "--t", "500"], "--t 500: after the end of the drive (124.43 s)"),
+        (["drive", "--set", 'nav.align="static:0"'], "nav.align = 'static:0': expected"),
+        (["trial", "--set", 'nav.calibrate="static"'], "nav.calibrate = 'static': expected"),
+        (["trial", "--set", "nav.prefilter=true", "--set", 'nav.calibrate="none"'],
+         "nav.prefilter = True: expected a calibration window"),
     ],
 )
 def test_bad_input_gets_one_line_and_exit_2(args, needle, capsys):
@@ -496,6 +514,15 @@ def test_the_npz_log_navigates_like_the_csv(static_trial, tmp_path):
     a = json.loads((tmp_path / "imu.csv" / "metrics.json").read_text())
     b = json.loads((tmp_path / "imu.npz" / "metrics.json").read_text())
     assert b["final_error_m"] == pytest.approx(a["final_error_m"], rel=1e-4, abs=1e-4)
+
+
+@pytest.mark.parametrize("flag, value", [("--align", "static:0"), ("--calibrate", "static:x")])
+def test_a_bad_window_of_nav_names_its_flag(static_trial, tmp_path, capsys, flag, value):
+    args = ["nav", str(static_trial / "imu.csv"), flag, value, "--init-yaw-deg", "0",
+            "--out", str(tmp_path / "o")]  # fmt: skip
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert f"{flag} = '{value}': expected static:SECONDS" in err and err.count("\n") == 1
 
 
 @pytest.mark.parametrize("delay", ["0.1,0.2", "-0.01", "fast"])
