@@ -230,7 +230,14 @@ def _cmd_nav(args: argparse.Namespace) -> int:
     from bench import trial
 
     _out_dir(args, "nav.csv")
-    trial.run_nav_cli(args)
+    m = trial.run_nav_cli(args)
+    if "twodrms_m" in m:  # scored against --truth: over the time both cover
+        sys.stderr.write(
+            f"{args.imu}: 2drms {m['twodrms_m']:.3f} m, final {m['final_error_m']:.3f} m, "
+            f"scored over t = {m['t_start_s']:.2f} .. {m['t_end_s']:.2f} s -> {args.out}\n"
+        )
+    else:
+        sys.stderr.write(f"{args.imu} -> {args.out}\n")
     return 0
 
 
