@@ -446,6 +446,29 @@ def test_a_gnss_error_common_to_neighbouring_fixes_is_estimated(gnss_mc):
     assert w["correlation"] > w["bound"], w
 
 
+def test_the_gnss_error_carried_fix_to_fix_equals_one_carried_every_sample(drive):
+    # The kernel carries the fixes' Gauss-Markov error from one fix to the next in one step;
+    # the same run with a fix of no weight (sigma 1e9 m) at every other sample carries it
+    # step by step, and ends where the one-step run does.
+    def dense(s, meas, rng):
+        _correlated_gnss(True)(s, meas, rng)
+        extra = np.zeros(s.n, bool)
+        extra[1::2] = ~s.gnss_flag[1::2]
+        s.gnss_flag[extra] = True
+        s.gnss_lla[extra] = s.gnss_lla[meas["k_gnss"][0]]
+        s.gnss_sigma[extra] = 1e9
+
+    one, _ = _run_once(drive, 3, _correlated_gnss(True))
+    many, _ = _run_once(drive, 3, dense)
+    assert (many.upd_type == ms.GNSS).sum() == 10 * (one.upd_type == ms.GNSS).sum()
+    scale = np.r_[np.full(2, 6.4e6), 1.0, np.ones(7)]
+    assert np.allclose(many.x * scale, one.x * scale, rtol=0, atol=1e-6)
+    assert np.allclose(many.sigma, one.sigma, rtol=1e-6, atol=1e-12)
+    g = slice(26, 29)
+    assert np.allclose(many.c_hat[g], one.c_hat[g], rtol=0, atol=1e-6)
+    assert np.allclose(many.c_sigma[g], one.c_sigma[g], rtol=1e-6)
+
+
 def _standing(n):
     """Stamps (n,), true interval-mean samples (n, 3) and the truth of a car standing still."""
     t = np.arange(1, n + 1) * DT
