@@ -1240,19 +1240,22 @@ class ErrorStateFilter:
         self.k1, self.k2 = vertical_gains(vertical_tau_s, lat=self.x[0], alt=self.x[2])
         self.hold_var = np.asarray(hold_sigma, dtype=float) ** 2
         self.mem = new_memory()
-        #: covariance of the error state with the consider parameters (N_CONSIDER).
-        self.pxc = np.zeros((N_STATES, N_CONSIDER))
+        #: covariance of the error state with the consider parameters (N_CONSIDER; the
+        #: GNSS error's three columns are added by the first :meth:`run` that schedules it:
+        #: the consider loops run over every column, and without them the other runs keep
+        #: 10-15 % more samples/s)
+        self.pxc = np.zeros((N_STATES, GNSS_ERR))
         #: covariance of the consider parameters (set on the first :meth:`run`), the mask
         #: of those that are estimated (:data:`ESTIMABLE`) and their estimates
         self.Pcc: Array | None = None
-        self.est = np.zeros(N_CONSIDER)
+        self.est = np.zeros(GNSS_ERR)
         for c in np.asarray(estimate, dtype=np.int64).reshape(-1):
             if c not in ESTIMABLE:
                 raise ValueError(
                     f"estimate = {c}: expected consider indices from {sorted(ESTIMABLE)}"
                 )
             self.est[c] = 1.0
-        self.c_hat = np.zeros(N_CONSIDER)
+        self.c_hat = np.zeros(GNSS_ERR)
         self.t = float(t0)
         self.n_seen = 0
         #: filter_loop's memory across chunks: the previous raw gyro sample (0:3), how many
@@ -1304,7 +1307,7 @@ class ErrorStateFilter:
         ld = np.empty((m, N_STATES))
         nz = self.noise
         if self.Pcc is None:
-            self.Pcc = np.diag(consider_variances(nz, 0.0))
+            self.Pcc = np.diag(consider_variances(nz, 0.0)[:GNSS_ERR])
             self.Pcc[NHC_POINT, NHC_POINT] = float(schedule.nhc_param_sigma[0]) ** 2
             self.Pcc[NHC_SLIP, NHC_SLIP] = float(schedule.nhc_param_sigma[1]) ** 2
             self.Pcc[ODO_POINT, ODO_POINT] = float(schedule.odo_param_sigma[0]) ** 2
@@ -1314,11 +1317,16 @@ class ErrorStateFilter:
             self.est[ODO_TICK] = self.est[ODO_TICK_NEXT] = 1.0
         if float(schedule.odo_roll[2]) > 0.0:  # its rolling-radius error, likewise
             self.est[ODO_ROLL] = 1.0
-        gs = slice(GNSS_ERR, GNSS_ERR + 3)
-        if float(schedule.gnss_corr[3]) > 0.0 and not self.est[gs].any():
-            # the fixes' correlated error, estimated from its stationary prior
-            self.est[gs] = 1.0
-            self.Pcc[gs, gs] = np.diag(np.asarray(schedule.gnss_corr[:3], float) ** 2)
+        if float(schedule.gnss_corr[3]) > 0.0 and self.pxc.shape[1] == GNSS_ERR:
+            # the fixes' correlated error: its columns, estimated from its stationary prior
+            self.pxc = np.hstack([self.pxc, np.zeros((N_STATES, 3))])
+            Pcc = np.zeros((N_CONSIDER, N_CONSIDER))
+            Pcc[:GNSS_ERR, :GNSS_ERR] = self.Pcc
+            gs = slice(GNSS_ERR, GNSS_ERR + 3)
+            Pcc[gs, gs] = np.diag(np.asarray(schedule.gnss_corr[:3], float) ** 2)
+            self.Pcc = Pcc
+            self.est = np.r_[self.est, np.ones(3)]
+            self.c_hat = np.r_[self.c_hat, np.zeros(3)]
         self.body_aided = self.body_aided or bool(
             np.any(schedule.nhc_flag) or np.any(schedule.odo_flag)
         )
@@ -1339,9 +1347,11 @@ class ErrorStateFilter:
             self.t = float(t[-1])
         self.n_seen += n
         P = out_P if record_cov else None
+        pad = N_CONSIDER - self.c_hat.size  # the GNSS error's columns, when never scheduled
         return FilterChunk(
             t, out_x, out_b, out_s, t[lk[:u]], lt[:u], ly[:u], ls[:u], ln[:u], ld[:u], P,
-            self.c_hat.copy(), np.sqrt(np.maximum(np.diag(self.Pcc), 0.0)), so_cov > 0.0,
+            np.r_[self.c_hat, np.zeros(pad)],
+            np.r_[np.sqrt(np.maximum(np.diag(self.Pcc), 0.0)), np.zeros(pad)], so_cov > 0.0,
         )  # fmt: skip
 
 
