@@ -605,6 +605,43 @@ def test_a_run_in_chunks_is_the_run_in_one(kind, odo):
         assert np.isclose(whole.upd_t[k[0]], t[2]) and np.any(np.isclose(whole.upd_t[k], t[101]))
 
 
+def test_a_gnss_error_first_scheduled_mid_stream_is_the_run_in_one():
+    # The GNSS error's columns are added by the first chunk that schedules it; until its
+    # first fix they hold their prior and touch nothing, so a stream whose earlier chunks
+    # never name it ends with the bits of the run in one.
+    rng = np.random.default_rng(4)
+    n = 300
+    t, g_true, a_true, truth = _standing(n)
+    gyro = g_true + rng.normal(0, 2e-3, (n, 3))
+    accel = a_true + rng.normal(0, 1e-2, (n, 3))
+    fixes = np.zeros(n, bool)
+    fixes[159::20] = True
+    lla = earth.lla_from_ned(*truth.states[0, :3], rng.normal(0, 1.0, (n, 3)))
+    s = ms.Schedule(
+        n, vel_flag=np.arange(n) % 8 == 7, vel_z=np.zeros((n, 3)),
+        vel_sigma=np.full((n, 3), 1e-3), gnss_flag=fixes, gnss_lla=lla,
+        gnss_sigma=np.full((n, 3), 1.5), gnss_lever=GNSS_LEVER, gnss_corr=(1.0, 1.0, 1.0, 30.0),
+    )  # fmt: skip
+    noise = es.FilterNoise.from_error_model(MODEL)
+
+    def new():
+        return es.ErrorStateFilter(truth.states[0], SIG0.covariance(YAW0), noise, t0=0.0)
+
+    whole = new().run(t, gyro, accel, s, record_cov=True)
+    f = new()
+    parts = []
+    for a, b in ((0, 50), (50, 150), (150, n)):
+        part = s.slice(a, b)
+        if b <= 150:
+            part.gnss_corr = np.zeros(4)  # not named before the fixes start
+        parts.append(f.run(t[a:b], gyro[a:b], accel[a:b], part, record_cov=True))
+        assert f.pxc.shape[1] == (es.N_CONSIDER if b > 150 else 26)
+    assert np.array_equal(np.vstack([p.x for p in parts]), whole.x)
+    assert np.array_equal(np.vstack([p.P for p in parts]), whole.P)
+    assert np.array_equal(parts[-1].c_hat, whole.c_hat) and whole.c_hat[26:].any()
+    assert parts[0].c_hat.size == parts[0].c_sigma.size == es.N_CONSIDER
+
+
 def _odometer_log(y, t=None, nis=None):
     u = len(y)
     t = np.arange(u) * 0.05 if t is None else t
