@@ -598,9 +598,10 @@ def test_nav_takes_the_second_order_from_imu_json_or_the_flag(
     assert main([*base, "--out", str(tmp_path / "a")]) == 0
     assert main([*base, "--out", str(tmp_path / "b"), "--second-order", "full"]) == 0
     assert seen == ["mean", "full"]
+    capsys.readouterr()  # each run's one line
     assert main([*base, "--out", str(tmp_path / "c"), "--second-order", "maybe"]) == 2
     err = capsys.readouterr().err
-    assert "--second-order" in err and "maybe" in err and len(err.strip().splitlines()) <= 2
+    assert "--second-order" in err and "maybe" in err and len(err.strip().splitlines()) == 1
 
 
 def test_a_navigation_that_diverges_is_exit_1_and_writes_nothing(static_trial, tmp_path, capsys):
