@@ -560,17 +560,21 @@ def test_a_zaru_whose_sample_noise_exceeds_the_density_keeps_the_covariance_posi
         assert lowest > -1e-12, (factor, lowest)
 
 
+def _noisy_standing(seed, n=300):
+    """``(rng, t, gyro, accel, truth)``: a car standing still, its samples with white noise."""
+    rng = np.random.default_rng(seed)
+    t, g_true, a_true, truth = _standing(n)
+    return rng, t, g_true + rng.normal(0, 2e-3, (n, 3)), a_true + rng.normal(0, 1e-2, (n, 3)), truth
+
+
 @pytest.mark.parametrize("odo", ["white", "ticks"])
 @pytest.mark.parametrize("kind", ["interval_mean", "point"])
 def test_a_run_in_chunks_is_the_run_in_one(kind, odo):
     # The filter keeps what crosses a chunk (the last gyro samples, a point sample's ZARU,
     # which comes two samples late, the odometer's last speed and tick rounding) in its own
     # memory: any chunking, the same bits.
-    rng = np.random.default_rng(3)
-    n = 300
-    t, g_true, a_true, truth = _standing(n)
-    gyro = g_true + rng.normal(0, 2e-3, (n, 3))
-    accel = a_true + rng.normal(0, 1e-2, (n, 3))
+    rng, t, gyro, accel, truth = _noisy_standing(3)
+    n = t.size
     still = np.ones(n, bool)
     still[100:140] = False  # ZARUs stop and start again
     s = ms.Schedule(
@@ -609,11 +613,8 @@ def test_a_gnss_error_first_scheduled_mid_stream_is_the_run_in_one():
     # The GNSS error's columns are added by the first chunk that schedules it; until its
     # first fix they hold their prior and touch nothing, so a stream whose earlier chunks
     # never name it ends with the bits of the run in one.
-    rng = np.random.default_rng(4)
-    n = 300
-    t, g_true, a_true, truth = _standing(n)
-    gyro = g_true + rng.normal(0, 2e-3, (n, 3))
-    accel = a_true + rng.normal(0, 1e-2, (n, 3))
+    rng, t, gyro, accel, truth = _noisy_standing(4)
+    n = t.size
     fixes = np.zeros(n, bool)
     fixes[159::20] = True
     lla = earth.lla_from_ned(*truth.states[0, :3], rng.normal(0, 1.0, (n, 3)))
