@@ -182,9 +182,9 @@ def _filter_metrics(extras: dict[str, Any]) -> dict[str, Any]:
 
     ``updates`` (per measurement type: counts, mean NIS, and how far its updates moved the
     heading and the position; ``ins.aids.InnovationLog.summary``) and, when it estimates
-    any, ``estimated_scale_factors``.
+    them, ``estimated_scale_factors``, ``estimated_aid_params`` and ``estimated_gnss_error``.
     """
-    keys = ("updates", "estimated_scale_factors", "estimated_aid_params")
+    keys = ("updates", "estimated_scale_factors", "estimated_aid_params", "estimated_gnss_error")
     return {k: extras[k] for k in keys if k in extras}
 
 

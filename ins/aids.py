@@ -36,6 +36,7 @@ from scipy.stats import chi2, norm
 from ins import earth
 from ins import errorstate as es
 from ins.atomic import atomic_write
+from ins.consider import GNSS_ERR
 from ins.detect import StandstillDetector, runs
 from ins.imu_model import ImuErrorModel
 from ins.measurements import TYPE_COMPONENTS, TYPE_NAMES, TYPE_UNITS, Schedule
@@ -948,7 +949,8 @@ def run(
     :class:`NavResult`), ``"updates"`` (per measurement type, :meth:`InnovationLog.summary`:
     counts, mean NIS, and how far its updates moved the heading and the position) and, when
     the filter estimates scale factors, ``"estimated_scale_factors"`` (name -> estimate and
-    1-sigma at the end of the run, ppm).
+    1-sigma at the end of the run, ppm), and with a GNSS log that names its slow error,
+    ``"estimated_gnss_error"`` (its estimate and 1-sigma at the end of the run, N, E, D m).
     """  # fmt: skip
     if alignment is not None and not alignment.usable:
         # A linearised filter does not survive an attitude this far off (measured: the paper
@@ -1011,6 +1013,12 @@ def run(
                           f"sigma_{unit[by_index[c]]}": float(res.c_sigma[c])}
             for c in params
         }  # fmt: skip
+    gnss = aux.get("gnss")
+    modelled = gnss is not None and float(gnss.corr_time_s) > 0 and any(gnss.corr_sigma_m)
+    if "gnss" in names and modelled and res.c_hat is not None and res.c_sigma is not None:
+        g = slice(GNSS_ERR, GNSS_ERR + 3)
+        extras["estimated_gnss_error"] = {"estimate_ned_m": res.c_hat[g].tolist(),
+                                          "sigma_ned_m": res.c_sigma[g].tolist()}  # fmt: skip
     return res.solution, extras
 
 

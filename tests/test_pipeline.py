@@ -115,6 +115,21 @@ def test_estimated_aid_params_reach_the_metrics():
     assert "estimated_scale_factors" not in m
 
 
+def test_the_gnss_slow_error_estimate_reaches_the_metrics():
+    """A GNSS log that names its slow error: its estimate and sigma at the end, in metrics."""
+    sc = load_scenario("triangle-3-stops", ["drive.laps=1"])
+    bench = trial.run_bench(sc, 2, progress=lambda f: None)
+    m = trial.score_run(bench, trial.navigate_bench(bench, "zupt+gnss"), "zupt+gnss")
+    g = m["estimated_gnss_error"]
+    prior = np.asarray(sc.gnss.sigma_corr_m)
+    assert np.all(np.asarray(g["sigma_ned_m"]) > 0.0) and np.all(g["sigma_ned_m"] < prior)
+    assert np.all(np.abs(g["estimate_ned_m"]) < 3 * prior)
+    white = dataclasses.replace(bench.aux["gnss"], corr_time_s=0.0)
+    bench = dataclasses.replace(bench, aux={**bench.aux, "gnss": white})
+    m = trial.score_run(bench, trial.navigate_bench(bench, "zupt+gnss"), "zupt+gnss")
+    assert "estimated_gnss_error" not in m
+
+
 def test_one_drive_navigates_with_the_mark_whatever_aids_its_scenario_names():
     """insbench mc navigates every aid set on one drive: the mark's passes come with it."""
     sc = load_scenario("triangle-3-stops", ["drive.laps=1"])  # nav.aids = "paper"
