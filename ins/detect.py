@@ -26,6 +26,7 @@ MV test; the GLRT needs the bias-free rate and is not used here).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -59,6 +60,8 @@ class StandstillDetector:
     margin: float = 1.0  #: threshold multiplier (> 1 tolerates vibration at rest)
     mean_k: float = 4.0  #: sigmas allowed on the mean specific-force magnitude
     min_duration_s: float = 1.0
+    #: windows per block of running sums (:meth:`statistic`)
+    BLOCK: ClassVar[int] = 4096
 
     def __post_init__(self) -> None:
         for name in ("sigma_gyro", "sigma_accel"):
@@ -114,17 +117,30 @@ class StandstillDetector:
         dev = np.full(n, np.nan)
         if n < w:
             return T, dev
-        z = (x - x.mean(axis=0)) / sig  # centred for a stable running variance
-        c1 = np.vstack([np.zeros(6), np.cumsum(z, axis=0)])
-        c2 = np.vstack([np.zeros(6), np.cumsum(z * z, axis=0)])
-        s1 = c1[w:] - c1[:-w]
-        s2 = c2[w:] - c2[:-w]
-        stat = np.sum(s2 - s1 * s1 / w, axis=1)  # sum over axes of (W-1) s^2 / sigma^2
-        cf = np.vstack([np.zeros(3), np.cumsum(np.asarray(accel, float), axis=0)])
-        fmean = (cf[w:] - cf[:-w]) / w
-        h = w // 2
-        T[h : h + stat.size] = stat
-        dev[h : h + stat.size] = np.linalg.norm(fmean, axis=1) - earth.G0
+        # Running sums differenced over a window, block by block: a difference of running
+        # sums is exact only to the rounding of the sums, so over the whole record one huge
+        # (corrupt) sample would spoil every window of the log. Each block of windows has
+        # its own sums, centred on its own mean: such a sample spoils its block only (its
+        # windows get NaN, and detect() calls them moving).
+        n_win = n - w + 1
+        stat = np.empty(n_win)
+        fmean = np.empty((n_win, 3))
+        with np.errstate(over="ignore", invalid="ignore"):
+            for a in range(0, n_win, self.BLOCK):
+                b = min(a + self.BLOCK, n_win)
+                xs = x[a : b + w - 1]
+                z = (xs - xs.mean(axis=0)) / sig  # centred for a stable running variance
+                c1 = np.vstack([np.zeros(6), np.cumsum(z, axis=0)])
+                c2 = np.vstack([np.zeros(6), np.cumsum(z * z, axis=0)])
+                s1 = c1[w:] - c1[:-w]
+                s2 = c2[w:] - c2[:-w]
+                # sum over axes of (W-1) s^2 / sigma^2
+                stat[a:b] = np.sum(s2 - s1 * s1 / w, axis=1)
+                cf = np.vstack([np.zeros(3), np.cumsum(xs[:, 3:], axis=0)])
+                fmean[a:b] = (cf[w:] - cf[:-w]) / w
+            h = w // 2
+            T[h : h + stat.size] = stat
+            dev[h : h + stat.size] = np.linalg.norm(fmean, axis=1) - earth.G0
         return T, dev
 
     def detect(self, gyro: ArrayLike, accel: ArrayLike, dt: float, g: float | None = None) -> Array:

@@ -92,3 +92,27 @@ def test_bad_config_is_named():
     with pytest.raises(ValueError, match="sigma_gyro"):
         detect.StandstillDetector((0.0, 1.0, 1.0), (1.0, 1.0, 1.0))
     assert detect.drop_short_runs([1, 1, 0, 1, 1, 1, 0, 1], 3).tolist() == [0, 0, 0, 1, 1, 1, 0, 0]
+
+
+@pytest.mark.parametrize("spike", [1e9, 1e300, np.inf])
+def test_a_corrupt_sample_spoils_its_own_block_of_windows_only(det, spike):
+    # Windowed sums from running sums are exact only to the running sums' rounding: one
+    # huge sample spoiled the windows of the whole record (a 1e9 one halved the standstill
+    # found before it in static-60). Block by block, it spoils its block's windows only.
+    n = 20_000
+    moving = np.zeros(n, bool)
+    moving[12_000:13_000] = True
+    gyro, accel, g = _record(4, moving)
+    clean = det.detect(gyro, accel, DT, g)
+    k = 9_000
+    accel[k, 0] = spike
+    with np.errstate(all="raise"):  # quietly: no overflow warning escapes
+        dirty = det.detect(gyro, accel, DT, g)
+    w, block = det.window(DT), det.BLOCK
+    a, b = (k // block) * block - w, (k // block + 1) * block + w
+    far = np.ones(n, bool)
+    far[max(a, 0) : b] = False
+    assert far.sum() > n // 2
+    assert clean[far].sum() > 0.8 * far.sum() - 1_000  # still, but for the drive
+    assert np.array_equal(dirty[far], clean[far])
+    assert not dirty[k - w // 2 : k + w // 2].any()  # the windows holding it: moving
