@@ -347,7 +347,8 @@ def rest_accel_noise(accel: ArrayLike, dt: float, window_s: float, model: ImuErr
     a = np.asarray(accel, float).reshape(-1, 3)
     half = max(1, int(round(0.5 * window_s / dt)))
     pad = np.pad(a, ((half, half), (0, 0)), mode="edge")
-    var = sliding_window_view(pad, 2 * half + 1, axis=0).var(axis=2)
+    with np.errstate(over="ignore", invalid="ignore"):  # a corrupt sample: its windows' own
+        var = sliding_window_view(pad, 2 * half + 1, axis=0).var(axis=2)
     q_model = np.asarray(model.accel_noise_density_m_s2_rthz, float) ** 2
     return np.clip(var * dt, 0.01 * q_model, q_model)
 

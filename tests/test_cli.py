@@ -604,20 +604,26 @@ def test_nav_takes_the_second_order_from_imu_json_or_the_flag(
     assert "--second-order" in err and "maybe" in err and len(err.strip().splitlines()) == 1
 
 
-def test_a_navigation_that_diverges_is_exit_1_and_writes_nothing(static_trial, tmp_path, capsys):
-    # a corrupt sample (a gyro reading of 1e300 rad/s, finite, so the reader takes it)
+@pytest.mark.parametrize("column", [1, 4], ids=["gyro_x", "accel_x"])
+def test_a_navigation_that_diverges_is_exit_1_and_writes_nothing(
+    static_trial, tmp_path, capsys, column
+):
+    # a corrupt sample (a reading of 1e300, finite, so the reader takes it)
     def glitch(lines):
         row = lines[1001].split(",")  # line 0 is the header: the sample at t = 50 s
-        return lines[:1001] + [",".join([row[0], "1e300", *row[2:]])] + lines[1002:]
+        row[column] = "1e300"
+        return lines[:1001] + [",".join(row)] + lines[1002:]
 
     log = _corrupt(static_trial, tmp_path / "log", glitch)
     out = tmp_path / "nav"
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow on the way
+        warnings.simplefilter("error", RuntimeWarning)  # and no numpy overflow on the way
         rc = main(["nav", str(log), "--out", str(out), "--init-yaw-deg", "0", "--aids", "zupt"])
     assert rc == 1
-    err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert err.startswith("insbench nav: failed: navigation diverged at t = 49.9"), err
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        "insbench nav: failed: navigation diverged at t = 49.9"
+    ), err
     assert not (out / "nav.csv").exists()
 
 
