@@ -478,6 +478,14 @@ def build_schedule(
         s.gnss_lever = np.asarray(gnss.lever_b, float)
         corr = np.asarray(gnss.corr_sigma_m, float).reshape(3)
         if float(gnss.corr_time_s) > 0.0 and corr.any():
+            sig = np.broadcast_to(np.asarray(gnss.sigma, float), (np.size(gnss.t), 3))
+            low = np.flatnonzero((sig < corr * (1.0 - 1e-9)).any(axis=1))
+            if low.size:
+                raise ValueError(
+                    f"gnss: the fix at t = {float(np.asarray(gnss.t)[low[0]]):.3f} s has sigma "
+                    f"{sig[low[0]].tolist()} m, below its slow error corr_sigma_ned_m = "
+                    f"{corr.tolist()}: expected the slow error to be a part of each fix's sigma"
+                )
             s.gnss_corr = np.r_[corr, float(gnss.corr_time_s)]
     if "mark" in names and mark is not None:
         _, j = sample_index(t, mark.t, tol)

@@ -1055,6 +1055,10 @@ def test_a_gnss_log_names_its_correlated_error_and_the_schedule_takes_it(tmp_pat
                        corr_sigma_m=(1.0, 1.0, 2.0), corr_time_s=60.0)  # fmt: skip
     s, _ = aids.build_schedule("gnss", t, gyro, accel, MODEL, gnss=fx)
     assert np.array_equal(s.gnss_corr, [1.0, 1.0, 2.0, 60.0]) and s.gnss_flag.sum() == 5
+    with pytest.raises(ValueError, match=r"t = 1\.000 s has sigma \[1\.2, 1\.2, 1\.5\] m, below"):
+        aids.build_schedule(
+            "gnss", t, gyro, accel, MODEL, gnss=dataclasses.replace(fx, sigma=(1.2, 1.2, 1.5))
+        )
     s, _ = aids.build_schedule(
         "gnss", t, gyro, accel, MODEL, gnss=dataclasses.replace(fx, corr_time_s=0.0)
     )
