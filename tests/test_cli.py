@@ -117,6 +117,23 @@ def test_nav_says_over_which_times_it_scored_a_shorter_truth(static_trial, tmp_p
     assert f"scored over t = {m['t_start_s']:.2f} .. {m['t_end_s']:.2f} s" in err, err
 
 
+def test_nav_on_a_gnss_trial_reads_the_fixes_slow_error_from_gnss_csv(tmp_path):
+    """gnss.csv names the receiver's slow error: nav estimates it as the trial did."""
+    trial_dir = tmp_path / "trial"
+    args = ["trial", "--scenario", "static-60", "--seed", "3", "--out", str(trial_dir)]
+    assert main([*args, "--no-figures", "--aids", "zupt+gnss"]) == 0
+    first = (trial_dir / "gnss.csv").read_text().splitlines()[0]
+    assert "corr_sigma_ned_m = [1.0, 1.0, 2.0]; corr_time_s = 60.0" in first, first
+    nav = ["nav", str(trial_dir / "imu.csv"), "--out", str(tmp_path / "nav")]
+    assert main([*nav, "--truth", str(trial_dir / "truth.csv"), *_trial_init(trial_dir)]) == 0
+    a = json.loads((trial_dir / "metrics.json").read_text())
+    b = json.loads((tmp_path / "nav" / "metrics.json").read_text())
+    assert b["final_error_m"] == pytest.approx(a["final_error_m"], rel=1e-3, abs=1e-3)
+    ga, gb = a["estimated_gnss_error"], b["estimated_gnss_error"]
+    assert gb["sigma_ned_m"] == pytest.approx(ga["sigma_ned_m"], rel=1e-3)
+    assert gb["estimate_ned_m"] == pytest.approx(ga["estimate_ned_m"], abs=1e-2)
+
+
 def test_nav_on_the_trial_log_estimates_what_the_trial_estimated(tmp_path):
     """imu.json carries nav.estimate_scale_factors: both metrics.json report the estimate.
 
