@@ -220,22 +220,12 @@ class NavConfig:
                 parse(getattr(self, key))
             except ValueError:
                 raise ConfigError(f"nav.{key}", getattr(self, key), expected) from None
-        from ins.pipeline import window_seconds
+        from ins.pipeline import parse_options
 
-        # the windows, checked here so that a bad one stops before the drive
-        for key, truth in (("align", True), ("calibrate", False)):
-            text = getattr(self, key)
-            try:
-                sec = 1.0 if truth and text == "truth" else window_seconds(text, key)
-            except ValueError:
-                sec = 0.0
-            if sec == 0.0 and (truth or text != "none"):
-                expected = "static:SECONDS (SECONDS > 0)" + (", or truth" if truth else " or none")
-                raise ConfigError(f"nav.{key}", text, expected)
-        if self.prefilter and self.calibrate == "none":
-            raise ConfigError(
-                "nav.prefilter", True, "a calibration window (nav.calibrate = static:SECONDS)"
-            )
+        # the windows and the pre-filter, by the navigation's own checks, here so that a bad
+        # one stops before the drive (the yaw source does not change what they accept)
+        parse_options(self.align, self.calibrate, self.aids, self.vertical, "gyrocompass",
+                      prefilter=self.prefilter, prefix="nav.")  # fmt: skip
 
 
 @dataclass(frozen=True)

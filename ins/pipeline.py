@@ -126,8 +126,11 @@ class NavRun:
         return out
 
 
-def window_seconds(text: str, key: str) -> float:
-    """Seconds of a ``static:S`` spec ("none" is 0); ``key`` names it in the error."""
+def _window_spec(text: str, key: str, other: str = "none") -> float:
+    """Seconds of a ``static:S`` spec ("none" is 0).
+
+    ``key`` and ``other`` (what else the option takes) go into the error.
+    """
     if text == "none":
         return 0.0
     kind, _, sec = text.partition(":")
@@ -136,7 +139,7 @@ def window_seconds(text: str, key: str) -> float:
     except ValueError:
         val = -1.0
     if kind != "static" or not val > 0:
-        raise ValueError(f"{key} = {text!r}: expected static:SECONDS (SECONDS > 0) or none")
+        raise ValueError(f"{key} = {text!r}: expected static:SECONDS (SECONDS > 0), or {other}")
     return val
 
 
@@ -185,13 +188,13 @@ def parse_options(
     if yaw not in ("gyrocompass", "known"):
         raise ValueError(f"yaw = {yaw!r}: expected gyrocompass or known")
     given = align in ("truth", "given")
-    align_s = 0.0 if given else window_seconds(align, f"{p}align")
+    align_s = 0.0 if given else _window_spec(align, f"{p}align", "truth")
     if not given and align_s == 0.0:
         raise ValueError(f"{p}align = {align!r}: expected static:SECONDS, or truth")
-    cal_s = window_seconds(calibrate_, f"{p}calibrate")
+    cal_s = _window_spec(calibrate_, f"{p}calibrate")
     if prefilter and cal_s == 0.0:
         raise ValueError(
-            f"{p}prefilter: needs a calibration window ({p}calibrate = static:SECONDS)"
+            f"{p}prefilter = True: expected a calibration window ({p}calibrate = static:SECONDS)"
         )
     return NavOptions(align_s, given, yaw, cal_s, aids, vertical, channel_delays(imu_delay_s),
                       prefilter)  # fmt: skip
