@@ -267,6 +267,11 @@ class GnssData:
     corr_sigma_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     corr_time_s: float = 0.0
 
+    @property
+    def has_slow_error(self) -> bool:
+        """Whether the fixes name a slow error for the filter to estimate."""
+        return float(self.corr_time_s) > 0.0 and any(float(c) > 0.0 for c in self.corr_sigma_m)
+
 
 @dataclass(frozen=True)
 class MarkData:
@@ -476,8 +481,8 @@ def build_schedule(
         s.gnss_lla[j] = np.asarray(gnss.lla, float).reshape(-1, 3)[kept]
         s.gnss_sigma[j] = np.broadcast_to(np.asarray(gnss.sigma, float), (kept.size, 3))[kept]
         s.gnss_lever = np.asarray(gnss.lever_b, float)
-        corr = np.asarray(gnss.corr_sigma_m, float).reshape(3)
-        if float(gnss.corr_time_s) > 0.0 and corr.any():
+        if gnss.has_slow_error:
+            corr = np.asarray(gnss.corr_sigma_m, float).reshape(3)
             sig = np.broadcast_to(np.asarray(gnss.sigma, float), (np.size(gnss.t), 3))
             low = np.flatnonzero((sig < corr * (1.0 - 1e-9)).any(axis=1))
             if low.size:
@@ -1023,8 +1028,8 @@ def run(
             for c in params
         }  # fmt: skip
     gnss = aux.get("gnss")
-    modelled = gnss is not None and float(gnss.corr_time_s) > 0 and any(gnss.corr_sigma_m)
-    if "gnss" in names and modelled and res.c_hat is not None and res.c_sigma is not None:
+    modelled = "gnss" in names and gnss is not None and gnss.has_slow_error
+    if modelled and res.c_hat is not None and res.c_sigma is not None:
         g = slice(GNSS_ERR, GNSS_ERR + 3)
         extras["estimated_gnss_error"] = {"estimate_ned_m": res.c_hat[g].tolist(),
                                           "sigma_ned_m": res.c_sigma[g].tolist()}  # fmt: skip
