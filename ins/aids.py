@@ -1051,14 +1051,9 @@ def write_odometer_csv(path, data: OdometerData) -> None:
 def read_odometer_csv(path) -> OdometerData:
     """Read :func:`write_odometer_csv` output."""
     first, lever, a = _read_rows(path, 3)
-
-    def key(name: str) -> float:
-        text = _header_value(first, name)
-        return 0.0 if text is None else float(text)
-
     return OdometerData(
-        a[:, 0], a[:, 1], a[:, 2], lever, scale_sigma=key("scale_sigma"),
-        tick_sigma_m=key("tick_sigma_m"),
+        a[:, 0], a[:, 1], a[:, 2], lever, scale_sigma=_header_number(first, "scale_sigma", path),
+        tick_sigma_m=_header_number(first, "tick_sigma_m", path),
     )
 
 
@@ -1088,14 +1083,10 @@ def read_gnss_csv(path) -> GnssData:
     corr: tuple[float, float, float] = (0.0, 0.0, 0.0)
     if _header_value(first, "corr_sigma_ned_m") is not None:
         corr = _header_triple(first, "corr_sigma_ned_m", path)
-    text = _header_value(first, "corr_time_s")
-    try:
-        tau = 0.0 if text is None else float(text)
-    except ValueError:
-        tau = math.nan
-    if min(corr) < 0 or not (math.isfinite(tau) and tau >= 0):
+    tau = _header_number(first, "corr_time_s", path)
+    if min(corr) < 0 or tau < 0:
         raise ValueError(
-            f"{path}: corr_sigma_ned_m = {list(corr)}, corr_time_s = {text}: expected "
+            f"{path}: corr_sigma_ned_m = {list(corr)}, corr_time_s = {tau!r}: expected "
             "3 numbers >= 0 and a time >= 0 s"
         )
     return GnssData(a[:, 0], lla, a[:, 4:7], lever, corr_sigma_m=corr, corr_time_s=tau)
@@ -1153,6 +1144,18 @@ def _header_value(first: str, name: str) -> str | None:
     if f"{name} =" not in first:
         return None
     return first.split(f"{name} =", 1)[1].split(";", 1)[0].strip()
+
+
+def _header_number(first: str, name: str, path) -> float:
+    """Return the finite number ``name = x`` of an aiding log's first line (absent: 0)."""
+    text = _header_value(first, name)
+    try:
+        val = 0.0 if text is None else float(text)
+    except ValueError:
+        val = math.nan
+    if not math.isfinite(val):
+        raise ValueError(f"{path}: {name} = {text}: expected a finite number")
+    return val
 
 
 def _header_triple(first: str, name: str, path) -> tuple[float, float, float]:
