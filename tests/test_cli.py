@@ -103,6 +103,18 @@ def test_nav_on_the_trial_log_reproduces_the_trial(static_trial, tmp_path):
     assert b["twodrms_m"] == pytest.approx(a["twodrms_m"], rel=1e-3, abs=1e-3)
 
 
+def _trial_and_nav(tmp_path, trial_args, nav_args=()):
+    """Run a trial into ``tmp_path/trial``, then ``insbench nav`` on its log with its truth
+    into ``tmp_path/nav``; return the trial's folder and both metrics.json."""
+    trial_dir = tmp_path / "trial"
+    assert main(["trial", *trial_args, "--out", str(trial_dir), "--no-figures"]) == 0
+    nav = ["nav", str(trial_dir / "imu.csv"), "--out", str(tmp_path / "nav"), *nav_args]
+    assert main([*nav, "--truth", str(trial_dir / "truth.csv"), *_trial_init(trial_dir)]) == 0
+    a = json.loads((trial_dir / "metrics.json").read_text())
+    b = json.loads((tmp_path / "nav" / "metrics.json").read_text())
+    return trial_dir, a, b
+
+
 def test_nav_says_over_which_times_it_scored_a_shorter_truth(static_trial, tmp_path, capsys):
     lines = (static_trial / "truth.csv").read_text().splitlines()
     short = tmp_path / "truth.csv"
@@ -119,15 +131,10 @@ def test_nav_says_over_which_times_it_scored_a_shorter_truth(static_trial, tmp_p
 
 def test_nav_on_a_gnss_trial_reads_the_fixes_slow_error_from_gnss_csv(tmp_path):
     """gnss.csv names the receiver's slow error: nav estimates it as the trial did."""
-    trial_dir = tmp_path / "trial"
-    args = ["trial", "--scenario", "static-60", "--seed", "3", "--out", str(trial_dir)]
-    assert main([*args, "--no-figures", "--aids", "zupt+gnss"]) == 0
+    args = ["--scenario", "static-60", "--seed", "3", "--aids", "zupt+gnss"]
+    trial_dir, a, b = _trial_and_nav(tmp_path, args)
     first = (trial_dir / "gnss.csv").read_text().splitlines()[0]
     assert "corr_sigma_ned_m = [1.0, 1.0, 2.0]; corr_time_s = 60.0" in first, first
-    nav = ["nav", str(trial_dir / "imu.csv"), "--out", str(tmp_path / "nav")]
-    assert main([*nav, "--truth", str(trial_dir / "truth.csv"), *_trial_init(trial_dir)]) == 0
-    a = json.loads((trial_dir / "metrics.json").read_text())
-    b = json.loads((tmp_path / "nav" / "metrics.json").read_text())
     assert b["final_error_m"] == pytest.approx(a["final_error_m"], rel=1e-3, abs=1e-3)
     ga, gb = a["estimated_gnss_error"], b["estimated_gnss_error"]
     assert gb["sigma_ned_m"] == pytest.approx(ga["sigma_ned_m"], rel=1e-3)
@@ -139,21 +146,15 @@ def test_nav_on_the_trial_log_estimates_what_the_trial_estimated(tmp_path):
 
     Both also carry the updates' summary, which adds up innovations.csv.
     """
-    trial_dir = tmp_path / "trial"
-    sets = ["--set", "nav.estimate_scale_factors=gz", "--aids", "zupt"]
-    args = ["trial", "--scenario", "static-60", "--seed", "3", "--out", str(trial_dir)]
-    assert main([*args, "--no-figures", *sets]) == 0
-    nav = ["nav", str(trial_dir / "imu.csv"), "--out", str(tmp_path / "nav")]
-    assert main([*nav, "--truth", str(trial_dir / "truth.csv"), *_trial_init(trial_dir)]) == 0
-    a = json.loads((trial_dir / "metrics.json").read_text())["estimated_scale_factors"]
-    b = json.loads((tmp_path / "nav" / "metrics.json").read_text())["estimated_scale_factors"]
+    args = ["--scenario", "static-60", "--seed", "3", "--set", "nav.estimate_scale_factors=gz"]
+    trial_dir, ma, mb = _trial_and_nav(tmp_path, [*args, "--aids", "zupt"])
+    a, b = ma["estimated_scale_factors"], mb["estimated_scale_factors"]
     assert list(a) == list(b) == ["gz"]
     assert b["gz"]["sigma_ppm"] == pytest.approx(a["gz"]["sigma_ppm"], rel=1e-3)
     assert b["gz"]["estimate_ppm"] == pytest.approx(a["gz"]["estimate_ppm"], abs=1e-3 * 1e4)
     assert (tmp_path / "nav" / "updates.png").is_file()  # the nav path draws the updates
     assert not (trial_dir / "updates.png").exists()  # --no-figures
-    ua = json.loads((trial_dir / "metrics.json").read_text())["updates"]
-    ub = json.loads((tmp_path / "nav" / "metrics.json").read_text())["updates"]
+    ua, ub = ma["updates"], mb["updates"]
     rows = list(csv.DictReader(open(trial_dir / "innovations.csv")))
     assert set(ua) == set(ub) == {"velocity", "zaru"}
     for name, u in ua.items():
@@ -177,7 +178,8 @@ def test_nav_on_the_trial_log_estimates_what_the_trial_estimated(tmp_path):
     # Without --truth, a real log's case: metrics.json holds what the filter says of itself
     # (the same updates, NIS and whiteness, its own 2drms), and no score.
     alone = tmp_path / "alone"
-    assert main([*nav[:-1], str(alone), *_trial_init(trial_dir)]) == 0
+    nav = ["nav", str(trial_dir / "imu.csv"), "--out", str(alone)]
+    assert main([*nav, *_trial_init(trial_dir)]) == 0
     m = json.loads((alone / "metrics.json").read_text())
     assert m["updates"] == ub
     assert m["predicted_twodrms_m"] > 0
@@ -646,13 +648,8 @@ def test_a_navigation_that_diverges_is_exit_1_and_writes_nothing(
 
 def test_nav_on_a_trial_log_takes_the_mark_passes_beside_it(tmp_path):
     """mark.csv beside the log: insbench nav applies the start mark as the trial did."""
-    trial_dir = tmp_path / "trial"
-    args = ["trial", "--scenario", "triangle-3", "--seed", "2", "--aids", "zupt+mark"]
-    assert main([*args, "--set", "drive.laps=2", "--out", str(trial_dir), "--no-figures"]) == 0
-    nav = ["nav", str(trial_dir / "imu.csv"), "--out", str(tmp_path / "nav"), "--aids", "zupt+mark"]
-    assert main([*nav, "--truth", str(trial_dir / "truth.csv"), *_trial_init(trial_dir)]) == 0
-    a = json.loads((trial_dir / "metrics.json").read_text())
-    b = json.loads((tmp_path / "nav" / "metrics.json").read_text())
+    args = ["--scenario", "triangle-3", "--seed", "2", "--aids", "zupt+mark"]
+    _, a, b = _trial_and_nav(tmp_path, [*args, "--set", "drive.laps=2"], ["--aids", "zupt+mark"])
     # the start, and the pass between the laps
     assert a["updates"]["mark"]["count"] == b["updates"]["mark"]["count"] >= 2
     assert b["final_error_m"] == pytest.approx(a["final_error_m"], rel=1e-3, abs=1e-3)
