@@ -270,7 +270,7 @@ class GnssData:
     @property
     def has_slow_error(self) -> bool:
         """Whether the fixes name a slow error for the filter to estimate."""
-        return float(self.corr_time_s) > 0.0 and any(float(c) > 0.0 for c in self.corr_sigma_m)
+        return float(self.corr_time_s) > 0.0 and any(float(c) != 0.0 for c in self.corr_sigma_m)
 
 
 @dataclass(frozen=True)
