@@ -113,6 +113,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="TOML describing a foreign CSV: columns, units, sample kind, site, error model",
     )
     p.add_argument(
+        "--max-gap-s",
+        type=float,
+        default=0.0,
+        help="bridge runs of dropped samples up to this long, s: their stamps are put back "
+        "and their values interpolated (default: %(default)s, a gap is refused)",
+    )
+    p.add_argument(
         "--imu-delay-s",
         default=None,
         help="group delay of the samples, s: one number, or six for gyro x,y,z and accel x,y,z "
@@ -231,13 +238,20 @@ def _cmd_nav(args: argparse.Namespace) -> int:
 
     _out_dir(args, "nav.csv")
     m = trial.run_nav_cli(args)
+    gaps = m.get("filled_samples", {})
+    bridged = (
+        f" ({gaps['samples']} dropped samples bridged in {gaps['gaps']} gaps, the longest"
+        f" {gaps['longest_s']:.3g} s)"
+        if gaps.get("samples")
+        else ""
+    )
     if "twodrms_m" in m:  # scored against --truth: over the time both cover
         sys.stderr.write(
-            f"{args.imu}: 2drms {m['twodrms_m']:.3f} m, final {m['final_error_m']:.3f} m, "
-            f"scored over t = {m['t_start_s']:.2f} .. {m['t_end_s']:.2f} s -> {args.out}\n"
+            f"{args.imu}{bridged}: 2drms {m['twodrms_m']:.3f} m, final {m['final_error_m']:.3f}"
+            f" m, scored over t = {m['t_start_s']:.2f} .. {m['t_end_s']:.2f} s -> {args.out}\n"
         )
     else:
-        sys.stderr.write(f"{args.imu} -> {args.out}\n")
+        sys.stderr.write(f"{args.imu}{bridged} -> {args.out}\n")
     return 0
 
 

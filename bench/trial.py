@@ -450,7 +450,14 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     from ins import io as ins_io
     from ins import pipeline
 
-    log = read_log_spec(args.imu, args.log_spec) if args.log_spec else ins_io.read_imu_log(args.imu)
+    gap = getattr(args, "max_gap_s", 0.0)
+    if not (np.isfinite(gap) and gap >= 0):
+        raise ValueError(f"--max-gap-s = {gap!r}: expected a number >= 0 (s)")
+    log = (
+        read_log_spec(args.imu, args.log_spec, gap)
+        if args.log_spec
+        else ins_io.read_imu_log(args.imu, gap)
+    )
     start = log.meta.get("initial_position") or {}
     lat0 = np.deg2rad(start["lat_deg"]) if "lat_deg" in start else log.lat
     lon0 = np.deg2rad(start["lon_deg"]) if "lon_deg" in start else log.lon
@@ -519,6 +526,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         error_model=log.error_model,
         options=opts,
         aux=aux,
+        filled=log.filled,
     )
     out = Path(args.out)
     # north/east/down relative to the log's site (as in truth.csv), else to the start.
@@ -531,6 +539,8 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     # calibration, the filter's own 2drms and each aid's NIS and whiteness, the only checks
     # of consistency a real log allows. --truth adds the scores.
     metrics: dict[str, Any] = run.summary()
+    if gap > 0:  # what --max-gap-s put back
+        metrics["filled_samples"] = ins_io.gap_summary(log.t, log.filled)
     truth = None if args.truth is None else ins_io.read_trajectory_csv(args.truth)
     if truth is not None:
         metrics = {**scoring.score(truth, run.solution, t_start=run.t_start), **metrics}
@@ -552,8 +562,10 @@ class LogSite:
     alt_m: float = param(0.0, "ellipsoidal height", unit="m", ge=-1e3, le=1e5)
 
 
-def read_log_spec(imu_path: str, spec_path: str) -> Any:
+def read_log_spec(imu_path: str, spec_path: str, max_gap_s: float = 0.0) -> Any:
     """Read a foreign IMU CSV described by a log-spec TOML (columns, units, kind, site, errors).
+
+    ``max_gap_s``: the longest run of dropped samples to bridge, s (``ins.io.read_csv_log``).
 
     ::
 
@@ -618,6 +630,7 @@ def read_log_spec(imu_path: str, spec_path: str) -> Any:
         rate_hz=spec.get("rate_hz"),
         site_lla=lla,
         error_model=em,
+        max_gap_s=max_gap_s,
     )
 
 

@@ -37,7 +37,7 @@ from ins import earth
 from ins import errorstate as es
 from ins.atomic import atomic_write
 from ins.consider import GNSS_ERR
-from ins.detect import StandstillDetector, runs
+from ins.detect import StandstillDetector, drop_short_runs, runs
 from ins.imu_model import ImuErrorModel
 from ins.measurements import TYPE_COMPONENTS, TYPE_NAMES, TYPE_UNITS, Schedule
 from ins.strapdown import KINDS, NavSolution
@@ -371,11 +371,15 @@ def build_schedule(
     mark: MarkData | None = None,
     config: AidConfig = AidConfig(),
     g: float | None = None,
+    filled: ArrayLike | None = None,
 ) -> tuple[Schedule, Array]:
     """Build the per-sample :class:`Schedule` of an aid set; also returns the standstill mask (n,).
 
     ``standstill`` (n,) bool overrides the detector; ``g`` (m/s^2) is the local gravity
-    for its gravity test (default: standard gravity). Raises when an aid needs data that is
+    for its gravity test (default: standard gravity). ``filled`` (n,) bool marks samples
+    put back for dropped ones (``ins.io.bridge_gaps``): the detector takes no evidence from
+    a window (its own or the rest-noise window) that holds one, since interpolated samples
+    have no noise and would pass for a car at rest. Raises when an aid needs data that is
     not given (odo, gnss, mark).
     """  # fmt: skip
     names = parse_aids(aids) if isinstance(aids, str) else frozenset(aids)
@@ -392,6 +396,12 @@ def build_schedule(
                 model, dt, window_s=config.detector_window_s, margin=config.detector_margin
             )
             still = det.detect(gyro, accel, dt, g)
+            if filled is not None and np.any(filled):
+                w = max(det.window(dt), int(round(config.rest_noise_window_s / dt)))
+                near = np.convolve(np.asarray(filled, float), np.ones(w + 1), "same") > 0
+                still = drop_short_runs(
+                    np.asarray(still, bool) & ~near, max(1, int(round(det.min_duration_s / dt)))
+                )
         else:
             still = np.asarray(standstill, bool).reshape(n)
     s = Schedule(n)
@@ -771,6 +781,7 @@ def run_nav(
     config: AidConfig = AidConfig(),
     record_cov: bool = False,
     P0: ArrayLike | None = None,
+    filled: ArrayLike | None = None,
 ) -> NavResult:
     """Run the closed-loop 15-state filter with an aid set on a whole IMU log.
 
@@ -780,7 +791,8 @@ def run_nav(
     ``t[0] - (t[1] - t[0])``; ``point``: ``t[0]``); ``bias0`` (6,) initial bias estimates
     [b_a, b_g] (e.g. the calibration), ``sigmas`` their and the state's 1-sigma.
     ``record_cov`` keeps the full covariance of every row (``NavResult.P``); ``P0``
-    (15, 15) overrides ``sigmas.covariance(yaw)`` (e.g. ``levelled=True``).
+    (15, 15) overrides ``sigmas.covariance(yaw)`` (e.g. ``levelled=True``); ``filled``
+    (n,) marks samples put back for dropped ones (:func:`build_schedule`).
     """  # fmt: skip
     if kind not in KINDS:
         raise ValueError(f"kind = {kind!r}: expected one of {', '.join(KINDS)}")
@@ -807,6 +819,7 @@ def run_nav(
         mark=mark,
         config=config,
         g=float(earth.gravity(x0[0], x0[2])),
+        filled=filled,
     )
     from ins.attitude import euler_from_quat
 
@@ -955,6 +968,7 @@ def run(
     options,
     aux,
     calibrated=False,
+    filled=None,
 ):  # noqa: ANN001, ANN201 - the signature ins.pipeline calls
     """Run the aided filter as :func:`ins.pipeline.navigate` calls it; ``(solution, extras)``.
 
@@ -994,7 +1008,7 @@ def run(
         h_ref=init.alt, odometer=aux.get("odometer"), gnss=aux.get("gnss"),
         mark=aux.get("mark"), config=config,
         P0=sig.covariance(yaw, levelled=alignment is not None),
-        record_cov=bool(aux.get("record_cov", False)),
+        record_cov=bool(aux.get("record_cov", False)), filled=filled,
     )  # fmt: skip
 
     def writer(out) -> dict[str, str]:

@@ -20,6 +20,15 @@ Every log is validated: columns present, values finite, time strictly increasing
 stated or inferred rate. Problems raise :class:`LogError` (a ``ValueError``) with a
 one-line message naming the file, column and line.
 
+Dropped samples: an interval of ``m`` sampling intervals (``m >= 2``, within the rate's
+tolerance) is ``m - 1`` samples the logger lost. By default such a log is refused, as any
+other irregular interval is. Read with ``max_gap_s`` > 0, gaps of up to that many seconds
+of lost samples are bridged (:func:`bridge_gaps`): the lost stamps are put back, their
+values interpolated linearly between the samples either side, and ``ImuLog.filled`` marks
+them. The navigation coasts over them on the interpolated motion; its standstill detector
+takes no evidence from a window that holds one (noise-free interpolated samples would look
+like a car at rest).
+
 Trajectory CSV (truth.csv, nav.csv): columns ``t, lat, lon, alt, v_n, v_e, v_d, roll,
 pitch, yaw, north, east, down`` in s, deg, deg, m, m/s, deg, m (NED from an origin).
 """
@@ -67,6 +76,8 @@ TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
 GYRO_UNITS = {"rad/s": 1.0, "deg/s": earth.DEG_TO_RAD, "deg/h": earth.DPH_TO_RPS}
 ACCEL_UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "g": earth.G0}
 KINDS = ("interval_mean", "point")
+#: relative tolerance of each sampling interval about 1 / rate_hz (or a whole number of them)
+RATE_TOL = 0.05
 
 
 class LogError(ValueError):
@@ -121,6 +132,8 @@ class ImuLog:
     ``t`` (n,) s, ``gyro`` (n, 3) rad/s ``omega_ib_b``, ``accel`` (n, 3) m/s^2 ``f_b``;
     ``kind`` is the sample kind, ``rate_hz`` the sampling rate; the site (``lat``, ``lon``
     rad, ``alt`` m), ``profile`` and ``error_model`` are None when the log does not say.
+    ``filled`` (n,) bool marks the samples put back in place of dropped ones (None: none;
+    :func:`bridge_gaps`).
     """
 
     t: Array
@@ -134,6 +147,7 @@ class ImuLog:
     profile: str | None = None
     error_model: ImuErrorModel | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+    filled: NDArray[np.bool_] | None = None
 
     @property
     def dt(self) -> float:
@@ -146,21 +160,25 @@ class ImuLog:
     def window(self, t_start: float, t_end: float) -> ImuLog:
         """Return the samples with ``t_start <= t <= t_end``."""
         m = (self.t >= t_start) & (self.t <= t_end)
-        return replace(self, t=self.t[m], gyro=self.gyro[m], accel=self.accel[m])
+        filled = None if self.filled is None else self.filled[m]
+        return replace(self, t=self.t[m], gyro=self.gyro[m], accel=self.accel[m], filled=filled)
 
 
 def validate_time(
     t: Array,
     source: str,
     rate_hz: float | None = None,
-    tol: float = 0.05,
+    tol: float = RATE_TOL,
     lines: Array | None = None,
     uniform: bool = True,
+    max_gap_s: float = 0.0,
 ) -> float:
     """Check stamps ``t`` (n,) s and return the sampling rate (Hz), stated or inferred.
 
     Stamps must be finite and strictly increasing; with ``uniform`` every interval must be
-    within ``tol`` (relative) of ``1 / rate_hz`` (or of the median interval). ``lines``
+    within ``tol`` (relative) of ``1 / rate_hz`` (or of the median interval), or, with
+    ``max_gap_s`` > 0, within ``tol`` of a whole number ``m`` of them whose ``m - 1`` lost
+    samples span at most ``max_gap_s`` (:func:`bridge_gaps` puts them back). ``lines``
     (n,) are the file lines of the samples, for the messages (default: sample indices).
     """
 
@@ -188,18 +206,91 @@ def validate_time(
     ok = isinstance(rate_hz, numbers.Real) and not isinstance(rate_hz, bool)
     if rate_hz is not None and not (ok and np.isfinite(rate_hz) and rate_hz > 0):
         raise LogError(f"{source}: rate_hz = {rate_hz!r}: expected a number > 0")
+    if not (np.isfinite(max_gap_s) and max_gap_s >= 0):
+        raise LogError(f"{source}: max_gap_s = {max_gap_s!r}: expected a number >= 0 (s)")
     dt = 1.0 / rate_hz if rate_hz is not None else float(np.median(d))
-    k = np.flatnonzero(np.abs(d - dt) > tol * dt)
+    m = np.maximum(np.rint(d / dt), 1.0)
+    whole = np.abs(d - m * dt) <= tol * dt  # a whole number of intervals: m - 1 samples lost
+    k = np.flatnonzero(~whole | ((m > 1) & ((m - 1) * dt > max_gap_s * (1 + 1e-9))))
     if uniform and len(k):
         i = int(k[0]) + 1
+        lost = int(m[i - 1]) - 1
+        dropped = f"{lost} sample{'s' if lost > 1 else ''} dropped"
+        if whole[i - 1] and max_gap_s > 0:
+            raise LogError(
+                f"{source}: {dropped} before {at(i)} ({lost * dt:.6g} s): longer"
+                f" than max_gap_s = {max_gap_s:g} s"
+            )
         what = (
             f"1/rate_hz = {dt:.6g} s" if rate_hz is not None else f"the median interval {dt:.6g} s"
         )
+        hint = (
+            f": {dropped} (max_gap_s, --max-gap-s, bridges such gaps)"
+            if whole[i - 1]
+            else " (gap, jitter or wrong rate)"
+        )
         raise LogError(
             f"{source}: sampling interval {d[i - 1]:.6g} s before {at(i)} differs"
-            f" from {what} by more than {tol:.0%} (gap, jitter or wrong rate)"
+            f" from {what} by more than {tol:.0%}{hint}"
         )
     return float(rate_hz) if rate_hz is not None else 1.0 / dt
+
+
+def bridge_gaps(
+    t: ArrayLike, values: ArrayLike, rate_hz: float, tol: float = RATE_TOL
+) -> tuple[Array, Array, NDArray[np.bool_]]:
+    """Put back the samples a logger dropped: ``(t, values, filled)``.
+
+    ``t`` (n,) s, checked by :func:`validate_time` (every interval a whole number ``m`` of
+    ``1 / rate_hz``, within ``tol``); ``values`` (n, k). Each interval of ``m >= 2`` gets
+    ``m - 1`` stamps spread evenly over it, and values interpolated linearly between the
+    samples either side; ``filled`` (N,) marks them. A log without gaps comes back as it
+    is (copies), with ``filled`` all False.
+
+    Linear interpolation is the motion's chord over the gap: for a car (below 2 Hz) over a
+    few samples it is close, but it has none of the sensor noise the filter models, which
+    is why the standstill detector ignores windows that hold a filled sample
+    (:func:`ins.aids.build_schedule`).
+    """
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 2 or v.shape[0] != t.size:
+        raise ValueError(f"bridge_gaps: values of shape {v.shape}: expected ({t.size}, k)")
+    dt = 1.0 / rate_hz
+    d = np.diff(t)
+    m = np.ones(t.size, dtype=np.int64)  # samples each real one stands for, itself included
+    if t.size > 1:
+        m[1:] = np.maximum(np.rint(d / dt), 1).astype(np.int64)
+        if np.any(np.abs(d - m[1:] * dt) > tol * dt):
+            raise ValueError("bridge_gaps: an interval is not a whole number of 1/rate_hz")
+    pos = np.cumsum(m) - 1  # index of each real sample on the full grid
+    N = int(pos[-1]) + 1 if t.size else 0
+    filled = np.ones(N, dtype=bool)
+    filled[pos] = False
+    grid = np.arange(N, dtype=float)
+    t_out = np.interp(grid, pos, t)
+    v_out = np.empty((N, v.shape[1]))
+    for c in range(v.shape[1]):
+        v_out[:, c] = np.interp(grid, pos, v[:, c])
+    v_out[pos] = v  # the real samples exactly
+    t_out[pos] = t
+    return t_out, v_out, filled
+
+
+def gap_summary(t: ArrayLike, filled: ArrayLike | None) -> dict[str, Any]:
+    """Count what :func:`bridge_gaps` put back: ``samples``, ``gaps``, the ``longest_s`` (s).
+
+    The longest gap is the time between the real samples either side less one interval.
+    """
+    t = np.asarray(t, dtype=float)
+    f = np.zeros(t.size, bool) if filled is None else np.asarray(filled, bool)
+    if not f.any():
+        return {"samples": 0, "gaps": 0, "longest_s": 0.0}
+    e = np.diff(np.r_[0, f.astype(np.int8), 0])
+    a, b = np.flatnonzero(e == 1), np.flatnonzero(e == -1)  # runs [a, b) of filled samples
+    span = t[np.minimum(b, t.size - 1)] - t[np.maximum(a - 1, 0)]
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    return {"samples": int(f.sum()), "gaps": int(a.size), "longest_s": float(span.max() - dt)}
 
 
 def _read_table(path: Path, names: list[str], delimiter: str) -> tuple[dict[str, Array], Array]:
@@ -255,15 +346,18 @@ def read_csv_log(
     *,
     kind: str,
     rate_hz: float | None = None,
-    rate_tol: float = 0.05,
+    rate_tol: float = RATE_TOL,
     site_lla: ArrayLike | None = None,
     error_model: ImuErrorModel | None = None,
     profile: str | None = None,
+    max_gap_s: float = 0.0,
 ) -> ImuLog:
     """Read and validate any headed IMU CSV mapped by ``columns``; returns SI, body FRD.
 
     ``kind`` ``interval_mean`` or ``point``; ``rate_hz`` stated (checked) or inferred from
-    the median interval; ``site_lla`` (lat rad, lon rad, alt m) optional.
+    the median interval; ``site_lla`` (lat rad, lon rad, alt m) optional; ``max_gap_s``
+    (s) the longest run of dropped samples to bridge (0: a gap is refused; module
+    docstring).
     """
     path = Path(path)
     if kind not in KINDS:
@@ -271,7 +365,7 @@ def read_csv_log(
     names = [columns.t, *columns.gyro, *columns.accel]
     tab, lines = _read_table(path, names, columns.delimiter)
     t = tab[columns.t] * TIME_UNITS[columns.time_unit]
-    rate = validate_time(t, str(path), rate_hz, rate_tol, lines)
+    rate = validate_time(t, str(path), rate_hz, rate_tol, lines, max_gap_s=max_gap_s)
     gs = GYRO_UNITS[columns.gyro_unit] * np.asarray(columns.gyro_sign, dtype=float)
     acs = ACCEL_UNITS[columns.accel_unit] * np.asarray(columns.accel_sign, dtype=float)
     gyro = np.column_stack([tab[c] for c in columns.gyro]) * gs
@@ -279,7 +373,16 @@ def read_csv_log(
     lat = lon = alt = None
     if site_lla is not None:
         lat, lon, alt = (float(v) for v in np.asarray(site_lla, dtype=float).reshape(3))
-    return ImuLog(t, gyro, accel, kind, rate, lat, lon, alt, profile, error_model)
+    log = ImuLog(t, gyro, accel, kind, rate, lat, lon, alt, profile, error_model)
+    return _bridged(log, rate_tol) if max_gap_s > 0 else log
+
+
+def _bridged(log: ImuLog, tol: float) -> ImuLog:
+    """``log`` with its dropped samples put back (:func:`bridge_gaps`); unchanged when none were."""
+    t, v, filled = bridge_gaps(log.t, np.hstack([log.gyro, log.accel]), log.rate_hz, tol)
+    if not filled.any():
+        return log
+    return replace(log, t=t, gyro=v[:, :3], accel=v[:, 3:], filled=filled)
 
 
 def _from_meta(meta: dict[str, Any], source: str) -> dict[str, Any]:
@@ -331,8 +434,11 @@ def _load_json(path: Path) -> dict[str, Any]:
     return meta
 
 
-def read_imu_csv(path: str | Path) -> ImuLog:
-    """Read a bench log: ``imu.csv`` (or its directory) with ``imu.json`` beside it."""
+def read_imu_csv(path: str | Path, max_gap_s: float = 0.0) -> ImuLog:
+    """Read a bench log: ``imu.csv`` (or its directory) with ``imu.json`` beside it.
+
+    ``max_gap_s``: the longest run of dropped samples to bridge, s (:func:`read_csv_log`).
+    """
     path = Path(path)
     if path.is_dir():
         path = path / "imu.csv"
@@ -342,12 +448,15 @@ def read_imu_csv(path: str | Path) -> ImuLog:
             f"{path}: no imu.json beside it (sample kind unknown); use read_csv_log(kind=...)"
         )
     meta = _load_json(jpath)
-    log = read_csv_log(path, _units_map(meta), **_from_meta(meta, str(jpath)))
+    log = read_csv_log(path, _units_map(meta), **_from_meta(meta, str(jpath)), max_gap_s=max_gap_s)
     return replace(log, meta=meta)
 
 
-def read_imu_npz(path: str | Path) -> ImuLog:
-    """Read an NPZ log (arrays ``t``, ``gyro``, ``accel`` and the JSON string ``meta``)."""
+def read_imu_npz(path: str | Path, max_gap_s: float = 0.0) -> ImuLog:
+    """Read an NPZ log (arrays ``t``, ``gyro``, ``accel`` and the JSON string ``meta``).
+
+    ``max_gap_s``: the longest run of dropped samples to bridge, s (:func:`read_csv_log`).
+    """
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as z:
@@ -374,9 +483,9 @@ def read_imu_npz(path: str | Path) -> ImuLog:
         data[k] = a
     if kw["kind"] not in KINDS:
         raise LogError(f"{path}: sample kind {kw['kind']!r}: expected one of {', '.join(KINDS)}")
-    rate = validate_time(t, str(path), kw["rate_hz"])
+    rate = validate_time(t, str(path), kw["rate_hz"], max_gap_s=max_gap_s)
     lat, lon, alt = kw.get("site_lla", (None, None, None))
-    return ImuLog(
+    log = ImuLog(
         t,
         data["gyro"],
         data["accel"],
@@ -389,11 +498,16 @@ def read_imu_npz(path: str | Path) -> ImuLog:
         kw.get("error_model"),
         meta,
     )
+    return _bridged(log, RATE_TOL) if max_gap_s > 0 else log
 
 
-def read_imu_log(path: str | Path) -> ImuLog:
-    """Read a bench log by its path: ``.npz``, or ``imu.csv`` / its directory."""
-    return read_imu_npz(path) if Path(path).suffix == ".npz" else read_imu_csv(path)
+def read_imu_log(path: str | Path, max_gap_s: float = 0.0) -> ImuLog:
+    """Read a bench log by its path: ``.npz``, or ``imu.csv`` / its directory.
+
+    ``max_gap_s``: the longest run of dropped samples to bridge, s (:func:`read_csv_log`).
+    """
+    read = read_imu_npz if Path(path).suffix == ".npz" else read_imu_csv
+    return read(path, max_gap_s)
 
 
 def log_meta(log: ImuLog) -> dict[str, Any]:

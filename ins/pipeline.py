@@ -273,24 +273,32 @@ def navigate(
     error_model: ImuErrorModel,
     options: NavOptions,
     aux: dict[str, Any] | None = None,
+    filled: ArrayLike | None = None,
 ) -> NavRun:
     """Run the pipeline on samples ``t`` (n,), ``gyro`` (n, 3) rad/s, ``accel`` (n, 3) m/s^2.
 
     The log is assumed to start at rest for ``max(align_s, calibrate_s)`` seconds. The
     navigation solution starts at the end of that window, from the initial position at
-    rest, and is returned from there on (one row per sample).
+    rest, and is returned from there on (one row per sample). ``filled`` (n,) bool marks
+    samples put back for dropped ones (``ins.io.ImuLog.filled``): the navigation coasts
+    over them, the noise correlation measured at the start leaves them out, and the
+    standstill detector takes no evidence from them.
     """
     t = np.asarray(t, dtype=float)
+    fill = None if filled is None else np.asarray(filled, bool).reshape(t.size)
     delays = channel_delays(options.imu_delay_s)
     rho = None
     if not options.align_given and t.size > 2:
         # neighbour correlation of the samples' noise, from the static start
         static_s = max(options.align_s, options.calibrate_s)
         raw = np.hstack([np.asarray(gyro, float), np.asarray(accel, float)])
-        still = raw[t <= t[0] + static_s]
-        if still.shape[0] > 10:
-            x = still - still.mean(axis=0)
-            rho = np.sum(x[1:] * x[:-1], axis=0) / np.maximum(np.sum(x * x, axis=0), 1e-300)
+        k = t <= t[0] + static_s
+        still = raw[k]
+        real = np.ones(still.shape[0], bool) if fill is None else ~fill[k]
+        if real.sum() > 10:
+            x = (still - still[real].mean(axis=0)) * real[:, None]
+            pair = real[1:] & real[:-1]  # neighbours both sampled, neither filled
+            rho = np.sum((x[1:] * x[:-1])[pair], axis=0) / np.maximum(np.sum(x * x, axis=0), 1e-300)
     gyro, accel = advance_channels(t, gyro, accel, delays)
     error_model = interpolated_noise(error_model, delays, t, rho)
     t_first = float(t[0]) if kind == "point" else float(t[0] - 1.0 / rate_hz)
@@ -385,6 +393,7 @@ def navigate(
             options=options,
             aux=aux or {},
             calibrated=cal is not None,
+            filled=None if fill is None else fill[sel],
         )
     require_finite(sol, options.aids)
     return NavRun(sol, alignment, cal, t_start, extras, init)

@@ -713,3 +713,43 @@ def test_a_static_trial_prints_no_drift_per_distance(tmp_path, capsys):
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert line.startswith("static-60 seed 2: 2drms ") and line.endswith(f"drift - -> {tmp_path}")
     assert json.loads((tmp_path / "metrics.json").read_text())["drift_pct"] is None
+
+
+def test_nav_bridges_dropped_samples_when_asked(static_trial, tmp_path, capsys):
+    """A log that lost samples is refused, naming the flag; with --max-gap-s it is navigated
+    over the put-back samples, nearly as the whole log is, and the same up to the first gap."""
+    lines = (static_trial / "imu.csv").read_text().splitlines()
+    t = np.array([float(r.split(",")[0]) for r in lines[1:]])
+    gaps = ((20.0, 1), (30.0, 4), (45.0, 2))  # (t, samples lost)
+    drop = {int(np.searchsorted(t, s)) + j for s, m in gaps for j in range(m)}
+    gapped = _corrupt(static_trial, tmp_path / "gapped", lambda ls: [ls[0]] + [
+        r for k, r in enumerate(ls[1:]) if k not in drop
+    ])  # fmt: skip
+    for f in ("odometer.csv", "gnss.csv"):
+        shutil.copy(static_trial / f, tmp_path / "gapped" / f)
+    p = run_cli("nav", str(gapped), "--out", str(tmp_path / "refused"), *_trial_init(static_trial))
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+    assert "1 sample dropped (max_gap_s, --max-gap-s" in p.stderr
+    truth = ["--truth", str(static_trial / "truth.csv"), *_trial_init(static_trial)]
+    whole = ["nav", str(static_trial / "imu.csv"), "--out", str(tmp_path / "whole")]
+    assert main([*whole, *truth]) == 0
+    capsys.readouterr()
+    bridged = ["nav", str(gapped), "--out", str(tmp_path / "bridged"), "--max-gap-s", "0.2"]
+    rc = main([*bridged, *truth])
+    assert rc == 0
+    assert "(7 dropped samples bridged in 3 gaps, the longest 0.2 s)" in capsys.readouterr().err
+    a = json.loads((tmp_path / "whole" / "metrics.json").read_text())
+    b = json.loads((tmp_path / "bridged" / "metrics.json").read_text())
+    assert b["filled_samples"] == {"samples": 7, "gaps": 3, "longest_s": pytest.approx(0.2)}
+    assert b["twodrms_m"] == pytest.approx(a["twodrms_m"], abs=0.01)
+    assert b["final_error_m"] == pytest.approx(a["final_error_m"], abs=0.01)
+    # Up to half a detector window before the first gap the two runs are one.
+    na = (tmp_path / "whole" / "nav.csv").read_text().splitlines()
+    nb = (tmp_path / "bridged" / "nav.csv").read_text().splitlines()
+    assert len(na) == len(nb)
+    k = [i for i, r in enumerate(na[1:]) if float(r.split(",")[0]) < 19.4]
+    assert k and na[1 : k[-1] + 2] == nb[1 : k[-1] + 2]
+    assert na != nb
+    p = run_cli("nav", str(gapped), "--out", str(tmp_path / "bad"), "--max-gap-s", "-1")
+    assert p.returncode == 2 and "--max-gap-s = -1.0: expected a number >= 0" in p.stderr

@@ -116,3 +116,33 @@ def test_a_corrupt_sample_spoils_its_own_block_of_windows_only(det, spike):
     assert clean[far].sum() > 0.8 * far.sum() - 1_000  # still, but for the drive
     assert np.array_equal(dirty[far], clean[far])
     assert not dirty[k - w // 2 : k + w // 2].any()  # the windows holding it: moving
+
+
+def test_bridged_samples_are_no_evidence_of_a_standstill(det):
+    """Interpolated samples have no noise: over a long bridged gap in motion the variance test
+    alone calls the car still. The aids' schedule takes no evidence from any window that holds
+    one, and finds the true standstills as it did without the gaps."""
+    from ins import aids
+    from ins import io as insio
+
+    n = 2000
+    moving = np.ones(n, bool)
+    moving[400:700] = False
+    gyro, accel, g = _record(7, moving)
+    t = np.arange(n) * DT
+    drop = np.r_[1000:1060, 540:543]  # 3 s lost while driving, 3 samples in the standstill
+    keep = np.setdiff1d(np.arange(n), drop)
+    tb, v, filled = insio.bridge_gaps(t[keep], np.hstack([gyro, accel])[keep], 1 / DT)
+    np.testing.assert_array_equal(np.flatnonzero(filled), np.sort(drop))
+    gb, ab = v[:, :3], v[:, 3:]
+    w = det.window(DT)
+    assert det.detect(gb, ab, DT, g)[1000:1060].any()  # the chord passes for a car at rest
+    _, still = aids.build_schedule("zupt", tb, gb, ab, MODEL, g=g, filled=filled)
+    near = np.zeros(n, bool)
+    for k in drop:
+        near[max(k - w // 2, 0) : k + w // 2 + 1] = True
+    assert not still[near].any()
+    # Away from the filled samples, the standstill is what the detector finds on the whole log.
+    full = det.detect(gyro, accel, DT, g)
+    np.testing.assert_array_equal(still[~near], full[~near])
+    assert still[420:520].all() and still[570:680].all()

@@ -173,3 +173,68 @@ def test_nav_csv_round_trip_matches_truth_format(tmp_path):
     (tmp_path / "bad.csv").write_text("\n".join(text) + "\n")
     with pytest.raises(insio.LogError, match="backwards at line 7"):
         insio.read_trajectory_csv(tmp_path / "bad.csv")
+
+
+def _gapped(drop, n=200, rate=20.0):
+    """The test samples with the samples at indices ``drop`` taken out (a logger's drops)."""
+    t, g, a = _samples(n, rate)
+    keep = np.setdiff1d(np.arange(n), drop)
+    return (t, g, a), keep
+
+
+def test_dropped_samples_are_refused_by_default_and_named(tmp_path):
+    (t, g, a), keep = _gapped([50, 51, 52])
+    p = _write_csv(tmp_path / "imu.csv", HEADER, np.column_stack([t, g, a])[keep])
+    (tmp_path / "imu.json").write_text(json.dumps({"sample_kind": "point", "rate_hz": 20.0}))
+    with pytest.raises(insio.LogError, match=r"before line 52 .*3 samples dropped .*--max-gap-s"):
+        insio.read_imu_csv(p)
+    with pytest.raises(insio.LogError, match=r"3 samples dropped before line 52 \(0.15 s\): lon"):
+        insio.read_imu_csv(p, max_gap_s=0.1)
+    # An interval that is no whole number of sampling intervals is jitter, not a drop.
+    rows = np.column_stack([t, g, a])
+    rows[60, 0] += 0.5 / 20.0
+    _write_csv(tmp_path / "imu.csv", HEADER, rows)
+    with pytest.raises(insio.LogError, match="gap, jitter or wrong rate"):
+        insio.read_imu_csv(p, max_gap_s=1.0)
+    with pytest.raises(insio.LogError, match="max_gap_s = -1.*expected a number >= 0"):
+        insio.validate_time(t, "x", 20.0, max_gap_s=-1.0)
+
+
+def test_bridged_samples_are_the_chord_and_marked(tmp_path):
+    """Put-back stamps are the lost ones; values are the straight line between neighbours."""
+    drop = [10, 40, 41, 42, 43, 120]
+    (t, g, a), keep = _gapped(drop)
+    # A signal linear in time is put back exactly; a quadratic one misses by its chord.
+    a[:, 0] = 0.3 * t
+    a[:, 1] = t**2
+    p = _write_csv(tmp_path / "imu.csv", HEADER, np.column_stack([t, g, a])[keep])
+    (tmp_path / "imu.json").write_text(json.dumps({"sample_kind": "point", "rate_hz": 20.0}))
+    log = insio.read_imu_csv(p, max_gap_s=0.2)
+    np.testing.assert_allclose(log.t, t, atol=1e-12)
+    np.testing.assert_array_equal(np.flatnonzero(log.filled), drop)
+    real = ~log.filled
+    np.testing.assert_allclose(log.gyro[real], g[keep], rtol=1e-12)  # the read samples as read
+    np.testing.assert_allclose(log.accel[:, 0], a[:, 0], atol=1e-12)
+    # x = t^2 through t0 and t0 + m dt, at t0 + j dt: the chord is above by j (m - j) dt^2
+    dt = 0.05
+    for k, j, m in ((10, 1, 2), (40, 1, 5), (42, 3, 5), (120, 1, 2)):
+        assert log.accel[k, 1] - a[k, 1] == pytest.approx(j * (m - j) * dt**2, rel=1e-9)
+    assert insio.gap_summary(log.t, log.filled) == {
+        "samples": 6, "gaps": 3, "longest_s": pytest.approx(0.2)
+    }  # fmt: skip
+    assert np.flatnonzero(log.window(1.0, 3.0).filled).tolist() == [20, 21, 22, 23]  # 40-43
+    # A log without drops reads the same with or without max_gap_s, and marks nothing.
+    p2 = _write_csv(tmp_path / "imu.csv", HEADER, np.column_stack([t, g, a]))
+    whole = insio.read_imu_csv(p2, max_gap_s=0.2)
+    assert whole.filled is None
+    np.testing.assert_array_equal(whole.accel, insio.read_imu_csv(p2).accel)
+    # NPZ logs bridge alike.
+    npz = insio.write_imu_npz(tmp_path / "log.npz", insio.read_imu_csv(p2).window(0.0, 10.0))
+    with np.load(npz) as z:
+        data = {k: z[k] for k in z.files}
+    k = np.setdiff1d(np.arange(t.size), drop)
+    np.savez(tmp_path / "gap.npz", t=data["t"][k], gyro=data["gyro"][k], accel=data["accel"][k],
+             meta=data["meta"])  # fmt: skip
+    back = insio.read_imu_log(tmp_path / "gap.npz", max_gap_s=0.2)
+    np.testing.assert_array_equal(np.flatnonzero(back.filled), drop)
+    np.testing.assert_allclose(back.accel[:, 0], a[:, 0], atol=1e-9)
