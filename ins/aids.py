@@ -37,7 +37,7 @@ from ins import earth
 from ins import errorstate as es
 from ins.atomic import atomic_write
 from ins.consider import GNSS_ERR
-from ins.detect import StandstillDetector, drop_short_runs, runs
+from ins.detect import StandstillDetector, runs
 from ins.imu_model import ImuErrorModel
 from ins.measurements import TYPE_COMPONENTS, TYPE_NAMES, TYPE_UNITS, Schedule
 from ins.strapdown import KINDS, NavSolution
@@ -339,22 +339,40 @@ def zero_runs(speed: ArrayLike, run: int) -> NDArray[np.bool_]:
     return np.convolve(pad, np.ones(run, int), mode="valid") == run
 
 
-def rest_accel_noise(accel: ArrayLike, dt: float, window_s: float, model: ImuErrorModel) -> Array:
+def rest_accel_noise(
+    accel: ArrayLike,
+    dt: float,
+    window_s: float,
+    model: ImuErrorModel,
+    missing: ArrayLike | None = None,
+) -> Array:
     """Accelerometer white-noise density^2 (n, 3), (m/s^2)^2/Hz, from the samples themselves.
 
     The variance of each axis over a centred window of ``window_s`` (edges padded with the
     end samples) times ``dt``; at least 1 % of the error model's density^2 and never above it
     (:attr:`AidConfig.rest_noise_window_s`). Meant for standstills only, where the samples
-    vary by their noise alone.
+    vary by their noise alone. ``missing`` (n,) bool: samples that are no measurement
+    (``ins.io.bridge_gaps``), left out of the variance (a window of none: the model's).
     """
     from numpy.lib.stride_tricks import sliding_window_view
 
     a = np.asarray(accel, float).reshape(-1, 3)
     half = max(1, int(round(0.5 * window_s / dt)))
+    q_model = np.asarray(model.accel_noise_density_m_s2_rthz, float) ** 2
+    if missing is not None and np.any(missing):
+        real = ~np.asarray(missing, bool).reshape(-1)
+        pad = np.pad(np.where(real[:, None], a, 0.0), ((half, half), (0, 0)), mode="edge")
+        r = np.pad(real.astype(float), (half, half), mode="edge")[:, None]
+        k = 2 * half + 1
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            cnt = sliding_window_view(r, k, axis=0).sum(axis=2)
+            s1 = sliding_window_view(pad, k, axis=0).sum(axis=2)
+            s2 = sliding_window_view(pad * pad, k, axis=0).sum(axis=2)
+            var = np.where(cnt > 1, (s2 - s1 * s1 / cnt) / np.maximum(cnt, 1.0), q_model / dt)
+        return np.clip(var * dt, 0.01 * q_model, q_model)
     pad = np.pad(a, ((half, half), (0, 0)), mode="edge")
     with np.errstate(over="ignore", invalid="ignore"):  # a corrupt sample: its windows' own
         var = sliding_window_view(pad, 2 * half + 1, axis=0).var(axis=2)
-    q_model = np.asarray(model.accel_noise_density_m_s2_rthz, float) ** 2
     return np.clip(var * dt, 0.01 * q_model, q_model)
 
 
@@ -377,9 +395,9 @@ def build_schedule(
 
     ``standstill`` (n,) bool overrides the detector; ``g`` (m/s^2) is the local gravity
     for its gravity test (default: standard gravity). ``filled`` (n,) bool marks samples
-    put back for dropped ones (``ins.io.bridge_gaps``): the detector takes no evidence from
-    a window (its own or the rest-noise window) that holds one, since interpolated samples
-    have no noise and would pass for a car at rest. Raises when an aid needs data that is
+    put back for dropped ones (``ins.io.bridge_gaps``): the detector and the rest noise
+    take their windows' real samples only, since interpolated ones have no noise, and a
+    long bridged gap would pass for a car at rest. Raises when an aid needs data that is
     not given (odo, gnss, mark).
     """  # fmt: skip
     names = parse_aids(aids) if isinstance(aids, str) else frozenset(aids)
@@ -395,13 +413,7 @@ def build_schedule(
             det = StandstillDetector.from_error_model(
                 model, dt, window_s=config.detector_window_s, margin=config.detector_margin
             )
-            still = det.detect(gyro, accel, dt, g)
-            if filled is not None and np.any(filled):
-                w = max(det.window(dt), int(round(config.rest_noise_window_s / dt)))
-                near = np.convolve(np.asarray(filled, float), np.ones(w + 1), "same") > 0
-                still = drop_short_runs(
-                    np.asarray(still, bool) & ~near, max(1, int(round(det.min_duration_s / dt)))
-                )
+            still = det.detect(gyro, accel, dt, g, missing=filled)
         else:
             still = np.asarray(standstill, bool).reshape(n)
     s = Schedule(n)
@@ -417,7 +429,7 @@ def build_schedule(
         s.vel_sigma[:] = config.zupt_sigma_m_s
         window_s = float(config.rest_noise_window_s)
         if window_s > 0.0:
-            q = rest_accel_noise(accel, dt, window_s, model)
+            q = rest_accel_noise(accel, dt, window_s, model, missing=filled)
             s.still_q_a[still] = q[still]
         # zupt: observability-constrained standstill updates (ins.measurements.zupt_model);
         # paper: the paper's H = [0 I 0].

@@ -104,19 +104,41 @@ class StandstillDetector:
         """Window length in samples (>= 3)."""
         return max(3, int(round(self.window_s / dt)))
 
-    def statistic(self, gyro: ArrayLike, accel: ArrayLike, dt: float) -> tuple[Array, Array]:
+    def statistic(
+        self, gyro: ArrayLike, accel: ArrayLike, dt: float, missing: ArrayLike | None = None
+    ) -> tuple[Array, Array]:
         """``(T, mean |f| - g)`` of the window centred on every sample, shape (n,) each.
 
-        Samples whose window does not fit in the record get NaN.
+        Samples whose window does not fit in the record get NaN. ``missing`` (n,) bool marks
+        samples that are no measurement (put back for dropped ones, ``ins.io.bridge_gaps``):
+        each window's sums then run over its real samples only (:meth:`counts` of them), and
+        a window with fewer than half its samples real gets NaN.
         """
+        return self._statistic(gyro, accel, dt, missing)[:2]
+
+    def counts(self, dt: float, missing: ArrayLike) -> Array:
+        """Real samples (n,) in the window centred on every sample (NaN off the record)."""
+        m = np.asarray(missing, bool)
+        w = self.window(dt)
+        out = np.full(m.size, np.nan)
+        if m.size >= w:
+            c = np.r_[0.0, np.cumsum(~m)]
+            out[w // 2 : w // 2 + m.size - w + 1] = c[w:] - c[:-w]
+        return out
+
+    def _statistic(
+        self, gyro: ArrayLike, accel: ArrayLike, dt: float, missing: ArrayLike | None
+    ) -> tuple[Array, Array, Array | None]:
         x = np.column_stack([np.asarray(gyro, float), np.asarray(accel, float)])
+        if missing is not None and np.any(missing):
+            return self._statistic_real(x, dt, np.asarray(missing, bool).reshape(x.shape[0]))
         sig = np.r_[self.sigma_gyro, self.sigma_accel]
         n = x.shape[0]
         w = self.window(dt)
         T = np.full(n, np.nan)
         dev = np.full(n, np.nan)
         if n < w:
-            return T, dev
+            return T, dev, None
         # Running sums differenced over a window, block by block: a difference of running
         # sums is exact only to the rounding of the sums, so over the whole record one huge
         # (corrupt) sample would spoil every window of the log. Each block of windows has
@@ -141,18 +163,61 @@ class StandstillDetector:
             h = w // 2
             T[h : h + stat.size] = stat
             dev[h : h + stat.size] = np.linalg.norm(fmean, axis=1) - earth.G0
-        return T, dev
+        return T, dev, None
 
-    def detect(self, gyro: ArrayLike, accel: ArrayLike, dt: float, g: float | None = None) -> Array:
+    def _statistic_real(
+        self, x: Array, dt: float, missing: NDArray[np.bool_]
+    ) -> tuple[Array, Array, Array]:
+        """:meth:`_statistic` over the real samples of each window: ``(T, dev, counts)``."""
+        sig = np.r_[self.sigma_gyro, self.sigma_accel]
+        n = x.shape[0]
+        w = self.window(dt)
+        T = np.full(n, np.nan)
+        dev = np.full(n, np.nan)
+        cnt = self.counts(dt, missing)
+        if n < w:
+            return T, dev, cnt
+        r = np.logical_not(missing).astype(float)[:, None]
+        n_win = n - w + 1
+        stat = np.empty(n_win)
+        fmean = np.empty((n_win, 3))
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            for a in range(0, n_win, self.BLOCK):  # as in _statistic, block by block
+                b = min(a + self.BLOCK, n_win)
+                xs, rs = x[a : b + w - 1], r[a : b + w - 1]
+                z = (xs - np.sum(xs * rs, axis=0) / max(rs.sum(), 1.0)) / sig * rs
+                c0 = np.r_[0.0, np.cumsum(rs[:, 0])]
+                c1 = np.vstack([np.zeros(6), np.cumsum(z, axis=0)])
+                c2 = np.vstack([np.zeros(6), np.cumsum(z * z, axis=0)])
+                cf = np.vstack([np.zeros(3), np.cumsum(xs[:, 3:] * rs, axis=0)])
+                s0 = (c0[w:] - c0[:-w])[:, None]
+                stat[a:b] = np.sum((c2[w:] - c2[:-w]) - (c1[w:] - c1[:-w]) ** 2 / s0, axis=1)
+                fmean[a:b] = (cf[w:] - cf[:-w]) / s0
+            h = w // 2
+            few = cnt[h : h + n_win] < 0.5 * w  # too little evidence: no standstill
+            T[h : h + n_win] = np.where(few, np.nan, stat)
+            dev[h : h + n_win] = np.where(few, np.nan, np.linalg.norm(fmean, axis=1) - earth.G0)
+        return T, dev, cnt
+
+    def detect(
+        self,
+        gyro: ArrayLike,
+        accel: ArrayLike,
+        dt: float,
+        g: float | None = None,
+        missing: ArrayLike | None = None,
+    ) -> Array:
         """Boolean standstill mask (n,) of samples ``gyro``, ``accel`` (n, 3) every ``dt`` s.
 
         ``g`` (m/s^2) is the local gravity magnitude (default: standard gravity; the test
         tolerance covers the difference below 0.03 m/s^2 only when the bias sigma does).
+        ``missing`` (n,) marks samples that are no measurement (:meth:`statistic`): each
+        window is tested on its real samples, at the threshold of their number.
         """
-        T, dev = self.statistic(gyro, accel, dt)
+        T, dev, cnt = self._statistic(gyro, accel, dt, missing)
         if g is not None:
             dev = dev + earth.G0 - g
-        w = self.window(dt)
+        w = self.window(dt) if cnt is None else np.maximum(np.nan_to_num(cnt, nan=2.0), 2.0)
         thr = chi2.ppf(1.0 - self.p_false_alarm, 6 * (w - 1)) * self.margin
         tol = self.mean_k * (
             np.linalg.norm(self.sigma_accel) / np.sqrt(w) + np.linalg.norm(self.sigma_accel_bias)

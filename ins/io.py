@@ -26,8 +26,8 @@ other irregular interval is. Read with ``max_gap_s`` > 0, gaps of up to that man
 of lost samples are bridged (:func:`bridge_gaps`): the lost stamps are put back, their
 values interpolated linearly between the samples either side, and ``ImuLog.filled`` marks
 them. The navigation coasts over them on the interpolated motion; its standstill detector
-takes no evidence from a window that holds one (noise-free interpolated samples would look
-like a car at rest).
+and rest noise use each window's real samples only (noise-free interpolated samples would
+look like a car at rest).
 
 Trajectory CSV (truth.csv, nav.csv): columns ``t, lat, lon, alt, v_n, v_e, v_d, roll,
 pitch, yaw, north, east, down`` in s, deg, deg, m, m/s, deg, m (NED from an origin).
@@ -249,7 +249,7 @@ def bridge_gaps(
 
     Linear interpolation is the motion's chord over the gap: for a car (below 2 Hz) over a
     few samples it is close, but it has none of the sensor noise the filter models, which
-    is why the standstill detector ignores windows that hold a filled sample
+    is why the standstill detector tests each window on its real samples only
     (:func:`ins.aids.build_schedule`).
     """
     t = np.asarray(t, dtype=float)

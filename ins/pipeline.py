@@ -281,8 +281,8 @@ def navigate(
     navigation solution starts at the end of that window, from the initial position at
     rest, and is returned from there on (one row per sample). ``filled`` (n,) bool marks
     samples put back for dropped ones (``ins.io.ImuLog.filled``): the navigation coasts
-    over them, the noise correlation measured at the start leaves them out, and the
-    standstill detector takes no evidence from them.
+    over them, and the noise correlation measured at the start, the standstill detector
+    and the rest noise leave them out.
     """
     t = np.asarray(t, dtype=float)
     fill = None if filled is None else np.asarray(filled, bool).reshape(t.size)

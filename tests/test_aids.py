@@ -878,6 +878,24 @@ def test_rest_noise_is_the_accelerometer_samples_own_variance():
     assert not s0.still_q_a.any()
 
 
+def test_rest_noise_leaves_out_the_samples_put_back_for_dropped_ones():
+    """Over the real samples only: the variance of what was measured, not of the chord."""
+    rng = np.random.default_rng(5)
+    n, sd = 2000, 0.004
+    acc = rng.normal(0.0, sd, (n, 3))
+    missing = rng.random(n) < 0.3
+    acc[missing] = 0.0  # what interpolation would have: no noise
+    q = aids.rest_accel_noise(acc, DT, 10.0, MODEL, missing=missing)
+    a = np.where(missing[:, None], np.nan, acc)
+    for i in (300, 1000, 1700):  # the oracle: numpy's variance of the window's real samples
+        want = np.nanvar(a[i - 100 : i + 101], axis=0) * DT
+        np.testing.assert_allclose(q[i], want, rtol=1e-9)
+    lo, hi = chi2.ppf([1e-6, 1 - 1e-6], 140) / 140  # about 141 real samples a window
+    assert np.all((q[100:-100] > lo * sd**2 * DT) & (q[100:-100] < hi * sd**2 * DT))
+    # Counted with them, the noise reads 0.7 of itself: the rest too quiet.
+    assert np.mean(aids.rest_accel_noise(acc, DT, 10.0, MODEL)[100:-100]) < 0.8 * sd**2 * DT
+
+
 def test_schedule_wiring(drive):
     t, gyro, accel, truth, still = drive
     n = t.size

@@ -118,10 +118,35 @@ def test_a_corrupt_sample_spoils_its_own_block_of_windows_only(det, spike):
     assert not dirty[k - w // 2 : k + w // 2].any()  # the windows holding it: moving
 
 
+def test_a_window_is_tested_on_its_real_samples():
+    """Samples marked missing (put back for dropped ones) are no measurement: each window's
+    statistic runs over its real samples, chi-square with 6 (N - 1) dof for N of them, and a
+    window of fewer than half real samples is no evidence."""
+    det = detect.StandstillDetector.from_error_model(MODEL, DT)
+    n = 4000
+    gyro, accel, g = _record(3, np.zeros(n, bool))
+    rng = np.random.default_rng(4)
+    missing = rng.random(n) < 0.2
+    missing[2000:2015] = True  # 15 of a window of 20 lost
+    w = det.window(DT)
+    # What interpolation would put there has no noise; the test must not see it.
+    gyro[missing], accel[missing] = gyro.mean(axis=0), accel.mean(axis=0)
+    T, _ = det.statistic(gyro, accel, DT, missing=missing)
+    cnt = det.counts(DT, missing)
+    ok = np.isfinite(T)
+    assert np.all(cnt[ok] >= w / 2) and not ok[2007]
+    assert np.mean(T[ok]) == pytest.approx(np.mean(6 * (cnt[ok] - 1)), rel=0.03)
+    # Over all samples, the constant ones counted, it reads below its 6 (W - 1): too still.
+    T_all, _ = det.statistic(gyro, accel, DT)
+    assert np.nanmean(T_all) < 0.85 * 6 * (w - 1)
+    mask = det.detect(gyro, accel, DT, g, missing=missing)
+    assert mask[w:1990].mean() > 0.99 and mask[2030:-w].mean() > 0.99
+
+
 def test_bridged_samples_are_no_evidence_of_a_standstill(det):
     """Interpolated samples have no noise: over a long bridged gap in motion the variance test
-    alone calls the car still. The aids' schedule takes no evidence from any window that holds
-    one, and finds the true standstills as it did without the gaps."""
+    alone calls the car still. The aids' schedule tests each window on its real samples: the
+    gap is not a standstill, and the true standstill is found as without the gaps."""
     from ins import aids
     from ins import io as insio
 
@@ -138,11 +163,10 @@ def test_bridged_samples_are_no_evidence_of_a_standstill(det):
     w = det.window(DT)
     assert det.detect(gb, ab, DT, g)[1000:1060].any()  # the chord passes for a car at rest
     _, still = aids.build_schedule("zupt", tb, gb, ab, MODEL, g=g, filled=filled)
-    near = np.zeros(n, bool)
-    for k in drop:
-        near[max(k - w // 2, 0) : k + w // 2 + 1] = True
-    assert not still[near].any()
-    # Away from the filled samples, the standstill is what the detector finds on the whole log.
+    assert not still[980:1080].any()
+    assert still[420:680].all()  # the 3 lost samples leave the standstill whole
     full = det.detect(gyro, accel, DT, g)
-    np.testing.assert_array_equal(still[~near], full[~near])
-    assert still[420:520].all() and still[570:680].all()
+    away = np.ones(n, bool)
+    for k in drop:
+        away[max(k - w, 0) : k + w] = False
+    np.testing.assert_array_equal(still[away], full[away])
