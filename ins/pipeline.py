@@ -150,8 +150,13 @@ def _prefiltered(
     cal: calibrate.ImuCalibration,
     error_model: ImuErrorModel,
     rate_hz: float,
+    missing: Array | None = None,
 ) -> tuple[Array, Array]:
-    """Return the samples less the pre-filter's bias estimate (eq. 9-12), axis by axis."""
+    """Return the samples less the pre-filter's bias estimate (eq. 9-12), axis by axis.
+
+    ``missing`` (n,): samples put back for dropped ones, which the pre-filter predicts
+    through without an update.
+    """
     from ins import prefilter
 
     dt = 1.0 / rate_hz
@@ -159,7 +164,9 @@ def _prefiltered(
     for name, comp, z in (("gyro", cal.gyro, gyro), ("accel", cal.accel, accel)):
         t0_on = float(t[0] - comp.t0)
         cols = [
-            prefilter.prefilter_from_fit(z[:, k], dt, fit, error_model, name, k, t0_on).compensated
+            prefilter.prefilter_from_fit(
+                z[:, k], dt, fit, error_model, name, k, t0_on, missing
+            ).compensated
             for k, fit in enumerate(comp.fits)
         ]
         out.append(np.column_stack(cols))
@@ -281,8 +288,9 @@ def navigate(
     navigation solution starts at the end of that window, from the initial position at
     rest, and is returned from there on (one row per sample). ``filled`` (n,) bool marks
     samples put back for dropped ones (``ins.io.ImuLog.filled``): the navigation coasts
-    over them, and the noise correlation measured at the start, the standstill detector
-    and the rest noise leave them out.
+    over them; the alignment, the calibration, the noise correlation measured at the start,
+    the standstill detector and the rest noise leave them out, and the pre-filter predicts
+    through them.
     """
     t = np.asarray(t, dtype=float)
     fill = None if filled is None else np.asarray(filled, bool).reshape(t.size)
@@ -321,6 +329,8 @@ def navigate(
         w = (t > t_first) & (t <= t_first + options.align_s + 1e-9)
         if kind == "point":
             w = (t >= t_first) & (t <= t_first + options.align_s + 1e-9)
+        if fill is not None:  # measurements only: a put-back sample is no evidence
+            w &= ~fill
         if options.yaw == "known":
             if init.yaw is None:
                 raise ValueError("yaw = known: an initial yaw must be given (--init-yaw-deg)")
@@ -341,6 +351,8 @@ def navigate(
         q0 = alignment.q_nb
     if options.calibrate_s > 0 and not options.align_given:
         w = (t >= t_first) & (t <= t_first + options.calibrate_s + 1e-9)
+        if fill is not None:
+            w &= ~fill
         cal = calibrate.calibrate_static(
             t[w],
             gyro[w],
@@ -354,7 +366,7 @@ def navigate(
             unresolved="constant",
         )
         if options.prefilter:
-            gyro, accel = _prefiltered(t, gyro, accel, cal, error_model, rate_hz)
+            gyro, accel = _prefiltered(t, gyro, accel, cal, error_model, rate_hz, fill)
         else:
             gyro, accel = cal.apply(t, gyro, accel)
     # Samples after the start of navigation (the sample at t_start itself starts a point log).

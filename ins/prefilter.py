@@ -151,10 +151,11 @@ def _run(z, phi, qd, gu, H, r, x, P, s_out, e_out, ss_out, se_out):  # pragma: n
         if k > 0:
             x[:] = phi @ x + gu
             P[:, :] = phi @ P @ phi.T + qd
-        y[0] = z[k] - x[0] - x[n - 1]
-        dx[:] = 0.0
-        kalman.joseph_update_inplace(dx, P, y, H, R, S)
-        x += dx
+        if not np.isnan(z[k]):  # NaN: no measurement (a sample put back for a dropped one)
+            y[0] = z[k] - x[0] - x[n - 1]
+            dx[:] = 0.0
+            kalman.joseph_update_inplace(dx, P, y, H, R, S)
+            x += dx
         s_out[k] = x[0]
         e_out[k] = x[n - 1]
         ss_out[k] = np.sqrt(P[0, 0])
@@ -193,10 +194,20 @@ class Prefilter:
         self.P = np.diag(p0)
         self._first = True
 
-    def run(self, z: ArrayLike) -> PrefilterResult:
-        """Filter the next chunk of samples ``z`` (n,), sensor units."""
+    def run(self, z: ArrayLike, missing: ArrayLike | None = None) -> PrefilterResult:
+        """Filter the next chunk of samples ``z`` (n,), sensor units.
+
+        ``missing`` (n,) bool marks samples that are no measurement (put back for dropped
+        ones, ``ins.io.bridge_gaps``): the filter only predicts through them, and their
+        compensated value is their own less the predicted bias.
+        """
         z = np.ascontiguousarray(z, dtype=float)
         n = z.shape[0]
+        zk = z
+        if missing is not None and np.any(missing):
+            zk = np.where(np.asarray(missing, bool).reshape(n), np.nan, z)
+            if np.isnan(zk[0]) and self._first:
+                raise ValueError("Prefilter.run: the first sample is missing")
         out = [np.empty(n) for _ in range(4)]
         if n:
             if self._first:
@@ -205,16 +216,24 @@ class Prefilter:
             else:  # the kernel predicts from sample 1 on: predict into this chunk's first sample
                 self.x[:] = self.phi @ self.x + self.gu
                 self.P[:, :] = self.phi @ self.P @ self.phi.T + self.qd
-            _run(z, self.phi, self.qd, self.gu, self.H, self.r, self.x, self.P, *out)
+            _run(zk, self.phi, self.qd, self.gu, self.H, self.r, self.x, self.P, *out)
         s, e, ss, se = out
         return PrefilterResult(s, e, z - e, ss, se)
 
 
 def prefilter(
-    z: ArrayLike, dt: float, warmup: WarmupBias, tuning: PrefilterTuning, t0_on: float = 0.0
+    z: ArrayLike,
+    dt: float,
+    warmup: WarmupBias,
+    tuning: PrefilterTuning,
+    t0_on: float = 0.0,
+    missing: ArrayLike | None = None,
 ) -> PrefilterResult:
-    """Run the pre-filter over a whole record ``z`` (n,) sampled every ``dt`` s from ``t0_on``."""
-    return Prefilter(warmup, tuning, dt, t0_on).run(z)
+    """Run the pre-filter over a whole record ``z`` (n,) sampled every ``dt`` s from ``t0_on``.
+
+    ``missing`` (n,): samples that are no measurement (:meth:`Prefilter.run`).
+    """
+    return Prefilter(warmup, tuning, dt, t0_on).run(z, missing)
 
 
 def prefilter_from_fit(
@@ -225,18 +244,21 @@ def prefilter_from_fit(
     sensor: str,
     axis: int,
     t0_on: float = 0.0,
+    missing: ArrayLike | None = None,
 ) -> PrefilterResult:
     """Run the pre-filter on one axis with the bias model of its LM fit (eq. 1).
 
     The fit's time constant (``inf`` for an axis modelled as a constant) becomes a very
     long one, and its standard error of C2 the initial bias sigma (1e-3 when unknown,
     at least 1e-6); the noise tuning comes from ``model`` (:func:`tuning_from_error_model`).
+    ``missing`` (n,): samples that are no measurement (:meth:`Prefilter.run`).
     """
     tau = float(fit.tau) if np.isfinite(fit.tau) and fit.tau > 0 else 1e12
     se = float(fit.se_c2)
     sigma_e0 = max(se, 1e-6) if np.isfinite(se) else 1e-3
     tuning = tuning_from_error_model(model, sensor, axis, dt, sigma_e0)
-    return prefilter(z, dt, WarmupBias(float(fit.c1), float(fit.c2), tau), tuning, t0_on)
+    warmup = WarmupBias(float(fit.c1), float(fit.c2), tau)
+    return prefilter(z, dt, warmup, tuning, t0_on, missing)
 
 
 def turn_segments(rate: ArrayLike, high: float, low: float) -> list[tuple[int, int]]:

@@ -228,3 +228,47 @@ def test_a_solution_that_stops_being_finite_names_the_time_it_did():
     with pytest.raises(NavigationDiverged, match=r"t = 10\.150 s \(aids zupt\)") as exc:
         require_finite(sol, "zupt")
     assert exc.value.time_s == t[3]
+
+
+def test_samples_put_back_for_dropped_ones_are_no_evidence_at_the_start():
+    """The alignment, the calibration and the pre-filter take measurements only: what a
+    put-back sample holds changes none of them (the garbage here would, if counted)."""
+    from ins import align as align_mod
+    from ins.imu_model import ImuErrorModel
+    from ins.pipeline import InitialConditions, navigate, parse_options
+
+    model = ImuErrorModel(
+        gyro_noise_density_rad_s_rthz=(5e-4,) * 3, gyro_bias_turn_on_rad_s=(1e-3,) * 3,
+        gyro_bias_drift_rad_s=(1e-3,) * 3, gyro_bias_corr_time_s=(300.0,) * 3,
+        accel_noise_density_m_s2_rthz=(2e-3,) * 3, accel_bias_turn_on_m_s2=(0.02,) * 3,
+        accel_bias_drift_m_s2=(0.0,) * 3, accel_bias_corr_time_s=(300.0,) * 3,
+    )  # fmt: skip
+    rng = np.random.default_rng(8)
+    n = 600  # 30 s at rest, slightly tilted
+    t = np.arange(n) * 0.05
+    gyro = rng.normal(0.0, 5e-4 / np.sqrt(0.05), (n, 3)) + 1e-3
+    accel = rng.normal(0.0, 2e-3 / np.sqrt(0.05), (n, 3)) + [0.1, -0.05, -9.79]
+    filled = np.zeros(n, bool)
+    filled[[30, 31, 32, 100, 250, 251, 400]] = True
+    init = InitialConditions(0.65, 2.2, 50.0, yaw=0.3)
+    opts = parse_options("static:15", "static:15", "none", "damped", "known", prefilter=True)
+    kw = dict(kind="point", rate_hz=20.0, init=init, error_model=model, options=opts)
+
+    def run(junk, mark=True):
+        g, a = gyro.copy(), accel.copy()
+        g[filled], a[filled] = junk, -junk
+        return navigate(t, g, a, filled=filled if mark else None, **kw)
+
+    r1, r2 = run(0.3), run(-2.0)
+    np.testing.assert_array_equal(r1.alignment.rpy, r2.alignment.rpy)
+    # The pre-filter too: until the navigation reaches a put-back sample (t = 20 s; it
+    # coasts over their values), the two runs are one.
+    k = r1.solution.t < 20.0 - 1e-9
+    assert k.sum() == 100
+    np.testing.assert_array_equal(r1.solution.v_n[k], r2.solution.v_n[k])
+    w = (t <= 15.0 + 1e-9) & ~filled
+    oracle = align_mod.align_known_heading(accel[w], 0.3, init.sigma_yaw, init.lat,
+                                           error_model=model, rate_hz=20.0, alt=init.alt)  # fmt: skip
+    np.testing.assert_allclose(r1.alignment.rpy, oracle.rpy, rtol=0, atol=1e-15)
+    counted = run(0.3, mark=False)
+    assert np.abs(counted.alignment.rpy - r1.alignment.rpy).max() > 1e-4

@@ -104,3 +104,22 @@ def test_plot_writes_a_png(tmp_path, triangle):
     t, rate, z, tun, res = triangle
     out = pf.plot_prefilter_effect(tmp_path / "fig4.png", t, z, res.compensated)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_missing_samples_are_predicted_through_not_measured(triangle):
+    """A sample put back for a dropped one is no measurement: what it holds changes nothing,
+    the state's sigma grows over a run of them, and without any the run is as before."""
+    t, _, z, tun, whole = triangle
+    missing = np.zeros(z.size, bool)
+    missing[[400, 401, 402, 403, 404, 900, 1500]] = True
+    a = pf.prefilter(z, DT, WARM, tun, missing=missing)
+    garbage = np.where(missing, 1e3, z)
+    b = pf.prefilter(garbage, DT, WARM, tun, missing=missing)
+    np.testing.assert_array_equal(a.bias, b.bias)
+    np.testing.assert_array_equal(a.s, b.s)
+    np.testing.assert_array_equal(a.compensated[missing], z[missing] - a.bias[missing])
+    assert np.all(np.diff(a.sigma_s[399:405]) > 0)  # predicted only: the sigma grows
+    assert a.sigma_s[404] > 1.5 * whole.sigma_s[404]
+    np.testing.assert_array_equal(a.bias[:400], whole.bias[:400])  # before the first: one run
+    none = pf.prefilter(z, DT, WARM, tun, missing=np.zeros(z.size, bool))
+    np.testing.assert_array_equal(none.compensated, whole.compensated)
