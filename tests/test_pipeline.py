@@ -267,8 +267,9 @@ def test_samples_put_back_for_dropped_ones_are_no_evidence_at_the_start():
     assert k.sum() == 100
     np.testing.assert_array_equal(r1.solution.v_n[k], r2.solution.v_n[k])
     w = (t <= 15.0 + 1e-9) & ~filled
-    oracle = align_mod.align_known_heading(accel[w], 0.3, init.sigma_yaw, init.lat,
-                                           error_model=model, rate_hz=20.0, alt=init.alt)  # fmt: skip
+    oracle = align_mod.align_known_heading(
+        accel[w], 0.3, init.sigma_yaw, init.lat, error_model=model, rate_hz=20.0, alt=init.alt
+    )
     np.testing.assert_allclose(r1.alignment.rpy, oracle.rpy, rtol=0, atol=1e-15)
     counted = run(0.3, mark=False)
     assert np.abs(counted.alignment.rpy - r1.alignment.rpy).max() > 1e-4
