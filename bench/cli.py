@@ -239,10 +239,11 @@ def _cmd_nav(args: argparse.Namespace) -> int:
     _out_dir(args, "nav.csv")
     m = trial.run_nav_cli(args)
     gaps = m.get("filled_samples", {})
+    n, k = gaps.get("samples", 0), gaps.get("gaps", 0)
     bridged = (
-        f" ({gaps['samples']} dropped samples bridged in {gaps['gaps']} gaps, the longest"
-        f" {gaps['longest_s']:.3g} s)"
-        if gaps.get("samples")
+        f" ({n} dropped sample{'s' * (n != 1)} bridged in {k} gap{'s' * (k != 1)}, the"
+        f" longest {gaps['longest_s']:.3g} s)"
+        if n
         else ""
     )
     if "twodrms_m" in m:  # scored against --truth: over the time both cover
