@@ -142,17 +142,23 @@ def test_one_drive_navigates_with_the_mark_whatever_aids_its_scenario_names():
     assert m["updates"]["mark"]["count"] == 1 and m["updates"]["mark"]["rejected"] == 0
 
 
-@pytest.mark.parametrize("aids", ["none", "zupt"])
-def test_a_log_that_ends_within_its_static_window_is_refused(aids):
+def _small_model():
+    """A quiet IMU error model for the synthetic logs at rest below."""
     from ins.imu_model import ImuErrorModel
-    from ins.pipeline import InitialConditions, navigate, parse_options
 
-    model = ImuErrorModel(
+    return ImuErrorModel(
         gyro_noise_density_rad_s_rthz=(5e-4,) * 3, gyro_bias_turn_on_rad_s=(1e-3,) * 3,
         gyro_bias_drift_rad_s=(1e-3,) * 3, gyro_bias_corr_time_s=(300.0,) * 3,
         accel_noise_density_m_s2_rthz=(2e-3,) * 3, accel_bias_turn_on_m_s2=(0.02,) * 3,
         accel_bias_drift_m_s2=(0.0,) * 3, accel_bias_corr_time_s=(300.0,) * 3,
     )  # fmt: skip
+
+
+@pytest.mark.parametrize("aids", ["none", "zupt"])
+def test_a_log_that_ends_within_its_static_window_is_refused(aids):
+    from ins.pipeline import InitialConditions, navigate, parse_options
+
+    model = _small_model()
     t = np.arange(100) * 0.05  # 5 s, at rest
     gyro, accel = np.zeros((100, 3)), np.tile([0.0, 0.0, -9.8], (100, 1))
     init = InitialConditions(0.65, 2.2, 50.0, yaw=0.0)
@@ -234,15 +240,9 @@ def test_samples_put_back_for_dropped_ones_are_no_evidence_at_the_start():
     """The alignment, the calibration and the pre-filter take measurements only: what a
     put-back sample holds changes none of them (the garbage here would, if counted)."""
     from ins import align as align_mod
-    from ins.imu_model import ImuErrorModel
     from ins.pipeline import InitialConditions, navigate, parse_options
 
-    model = ImuErrorModel(
-        gyro_noise_density_rad_s_rthz=(5e-4,) * 3, gyro_bias_turn_on_rad_s=(1e-3,) * 3,
-        gyro_bias_drift_rad_s=(1e-3,) * 3, gyro_bias_corr_time_s=(300.0,) * 3,
-        accel_noise_density_m_s2_rthz=(2e-3,) * 3, accel_bias_turn_on_m_s2=(0.02,) * 3,
-        accel_bias_drift_m_s2=(0.0,) * 3, accel_bias_corr_time_s=(300.0,) * 3,
-    )  # fmt: skip
+    model = _small_model()
     rng = np.random.default_rng(8)
     n = 600  # 30 s at rest, slightly tilted
     t = np.arange(n) * 0.05
