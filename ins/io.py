@@ -382,6 +382,8 @@ def _bridged(log: ImuLog, tol: float) -> ImuLog:
     t, v, filled = bridge_gaps(log.t, np.hstack([log.gyro, log.accel]), log.rate_hz, tol)
     if not filled.any():
         return log
+    if log.filled is not None:  # a log bridged before: its marks stay where its samples went
+        filled[~filled] = log.filled
     return replace(log, t=t, gyro=v[:, :3], accel=v[:, 3:], filled=filled)
 
 
@@ -483,6 +485,14 @@ def read_imu_npz(path: str | Path, max_gap_s: float = 0.0) -> ImuLog:
         data[k] = a
     if kw["kind"] not in KINDS:
         raise LogError(f"{path}: sample kind {kw['kind']!r}: expected one of {', '.join(KINDS)}")
+    filled = None
+    if "filled" in data:  # a bridged log's mark (write_imu_npz)
+        filled = np.asarray(data["filled"])
+        if filled.dtype != bool or filled.shape != t.shape:
+            raise LogError(
+                f"{path}: array 'filled' has dtype {filled.dtype} and shape {filled.shape}:"
+                f" expected bool ({len(t)},)"
+            )
     rate = validate_time(t, str(path), kw["rate_hz"], max_gap_s=max_gap_s)
     lat, lon, alt = kw.get("site_lla", (None, None, None))
     log = ImuLog(
@@ -497,6 +507,7 @@ def read_imu_npz(path: str | Path, max_gap_s: float = 0.0) -> ImuLog:
         kw["profile"],
         kw.get("error_model"),
         meta,
+        filled if filled is not None and filled.any() else None,
     )
     return _bridged(log, RATE_TOL) if max_gap_s > 0 else log
 
@@ -535,12 +546,17 @@ def log_meta(log: ImuLog) -> dict[str, Any]:
 
 
 def write_imu_npz(path: str | Path, log: ImuLog) -> Path:
-    """Write ``log`` as an NPZ log atomically."""
+    """Write ``log`` as an NPZ log atomically.
+
+    A bridged log (``ImuLog.filled``) keeps its mark as the bool array ``filled``, so that
+    its put-back samples are not read back as measurements.
+    """
+    arrays: dict[str, Any] = {"t": log.t, "gyro": log.gyro, "accel": log.accel}
+    if log.filled is not None and log.filled.any():
+        arrays["filled"] = np.asarray(log.filled, bool)
 
     def write(fh: Any) -> None:
-        np.savez(
-            fh, t=log.t, gyro=log.gyro, accel=log.accel, meta=np.array(json.dumps(log_meta(log)))
-        )
+        np.savez(fh, **arrays, meta=np.array(json.dumps(log_meta(log))))
 
     return atomic_write(path, write, mode="wb")
 

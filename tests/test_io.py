@@ -238,3 +238,26 @@ def test_bridged_samples_are_the_chord_and_marked(tmp_path):
     back = insio.read_imu_log(tmp_path / "gap.npz", max_gap_s=0.2)
     np.testing.assert_array_equal(np.flatnonzero(back.filled), drop)
     np.testing.assert_allclose(back.accel[:, 0], a[:, 0], atol=1e-9)
+
+
+def test_a_bridged_log_keeps_its_mark_through_npz(tmp_path):
+    """Written and read back, put-back samples stay marked, and a second bridging keeps them."""
+    drop = [10, 40, 41]
+    (t, g, a), keep = _gapped(drop)
+    p = _write_csv(tmp_path / "imu.csv", HEADER, np.column_stack([t, g, a])[keep])
+    (tmp_path / "imu.json").write_text(json.dumps({"sample_kind": "point", "rate_hz": 20.0}))
+    log = insio.read_imu_csv(p, max_gap_s=0.2)
+    back = insio.read_imu_log(insio.write_imu_npz(tmp_path / "b.npz", log))
+    np.testing.assert_array_equal(back.filled, log.filled)
+    np.testing.assert_array_equal(back.accel, log.accel)
+    with np.load(tmp_path / "b.npz") as z:
+        data = {k: z[k] for k in z.files}
+    k = np.setdiff1d(np.arange(t.size), [100])  # one more lost, after the first bridging
+    np.savez(tmp_path / "c.npz", **{n: data[n][k] for n in ("t", "gyro", "accel", "filled")},
+             meta=data["meta"])  # fmt: skip
+    again = insio.read_imu_log(tmp_path / "c.npz", max_gap_s=0.2)
+    np.testing.assert_array_equal(np.flatnonzero(again.filled), [10, 40, 41, 100])
+    np.savez(tmp_path / "d.npz", **{n: data[n] for n in ("t", "gyro", "accel")},
+             filled=data["filled"].astype(int), meta=data["meta"])  # fmt: skip
+    with pytest.raises(insio.LogError, match="array 'filled' has dtype int64 .* expected bool"):
+        insio.read_imu_log(tmp_path / "d.npz")
