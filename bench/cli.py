@@ -120,6 +120,13 @@ def build_parser() -> argparse.ArgumentParser:
         "and their values interpolated (default: %(default)s, a gap is refused)",
     )
     p.add_argument(
+        "--rate-tol",
+        type=float,
+        default=None,
+        help="relative tolerance of each sampling interval, below 0.5, for stamps that "
+        "jitter while the IMU samples evenly (default: 0.05)",
+    )
+    p.add_argument(
         "--imu-delay-s",
         default=None,
         help="group delay of the samples, s: one number, or six for gyro x,y,z and accel x,y,z "

@@ -453,10 +453,14 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     gap = getattr(args, "max_gap_s", 0.0)
     if not (np.isfinite(gap) and gap >= 0):
         raise ValueError(f"--max-gap-s = {gap!r}: expected a number >= 0 (s)")
+    tol = getattr(args, "rate_tol", None)
+    tol = ins_io.RATE_TOL if tol is None else tol
+    if not (0 < tol < 0.5):
+        raise ValueError(f"--rate-tol = {tol!r}: expected a fraction in (0, 0.5)")
     log = (
-        read_log_spec(args.imu, args.log_spec, gap)
+        read_log_spec(args.imu, args.log_spec, gap, tol)
         if args.log_spec
-        else ins_io.read_imu_log(args.imu, gap)
+        else ins_io.read_imu_log(args.imu, gap, tol)
     )
     start = log.meta.get("initial_position") or {}
     lat0 = np.deg2rad(start["lat_deg"]) if "lat_deg" in start else log.lat
@@ -562,10 +566,13 @@ class LogSite:
     alt_m: float = param(0.0, "ellipsoidal height", unit="m", ge=-1e3, le=1e5)
 
 
-def read_log_spec(imu_path: str, spec_path: str, max_gap_s: float = 0.0) -> Any:
+def read_log_spec(
+    imu_path: str, spec_path: str, max_gap_s: float = 0.0, rate_tol: float | None = None
+) -> Any:
     """Read a foreign IMU CSV described by a log-spec TOML (columns, units, kind, site, errors).
 
-    ``max_gap_s``: the longest run of dropped samples to bridge, s (``ins.io.read_csv_log``).
+    ``max_gap_s``: the longest run of dropped samples to bridge, s; ``rate_tol``: each
+    interval's relative tolerance (``ins.io.read_csv_log``; None: ``ins.io.RATE_TOL``).
 
     ::
 
@@ -631,6 +638,7 @@ def read_log_spec(imu_path: str, spec_path: str, max_gap_s: float = 0.0) -> Any:
         site_lla=lla,
         error_model=em,
         max_gap_s=max_gap_s,
+        rate_tol=ins_io.RATE_TOL if rate_tol is None else rate_tol,
     )
 
 

@@ -208,6 +208,8 @@ def validate_time(
         raise LogError(f"{source}: rate_hz = {rate_hz!r}: expected a number > 0")
     if not (np.isfinite(max_gap_s) and max_gap_s >= 0):
         raise LogError(f"{source}: max_gap_s = {max_gap_s!r}: expected a number >= 0 (s)")
+    if not (0 < tol < 0.5):  # at 0.5 an interval could be m or m + 1 of them
+        raise LogError(f"{source}: rate_tol = {tol!r}: expected a fraction in (0, 0.5)")
     dt = 1.0 / rate_hz if rate_hz is not None else float(np.median(d))
     m = np.maximum(np.rint(d / dt), 1.0)
     whole = np.abs(d - m * dt) <= tol * dt  # a whole number of intervals: m - 1 samples lost
@@ -227,7 +229,7 @@ def validate_time(
         hint = (
             f": {dropped} (max_gap_s, --max-gap-s, bridges such gaps)"
             if whole[i - 1]
-            else " (gap, jitter or wrong rate)"
+            else " (gap, jitter or wrong rate; rate_tol, --rate-tol, widens the tolerance)"
         )
         raise LogError(
             f"{source}: sampling interval {d[i - 1]:.6g} s before {at(i)} differs"
@@ -357,7 +359,9 @@ def read_csv_log(
     ``kind`` ``interval_mean`` or ``point``; ``rate_hz`` stated (checked) or inferred from
     the median interval; ``site_lla`` (lat rad, lon rad, alt m) optional; ``max_gap_s``
     (s) the longest run of dropped samples to bridge (0: a gap is refused; module
-    docstring).
+    docstring). ``rate_tol`` is each interval's relative tolerance about ``1 / rate_hz``
+    (below 0.5): wider for a logger whose stamps jitter while the IMU samples evenly. The
+    navigation integrates over the nominal interval, not the stamps' own.
     """
     path = Path(path)
     if kind not in KINDS:
@@ -436,10 +440,11 @@ def _load_json(path: Path) -> dict[str, Any]:
     return meta
 
 
-def read_imu_csv(path: str | Path, max_gap_s: float = 0.0) -> ImuLog:
+def read_imu_csv(path: str | Path, max_gap_s: float = 0.0, rate_tol: float = RATE_TOL) -> ImuLog:
     """Read a bench log: ``imu.csv`` (or its directory) with ``imu.json`` beside it.
 
-    ``max_gap_s``: the longest run of dropped samples to bridge, s (:func:`read_csv_log`).
+    ``max_gap_s``: the longest run of dropped samples to bridge, s; ``rate_tol``: each
+    interval's relative tolerance (:func:`read_csv_log`).
     """
     path = Path(path)
     if path.is_dir():
@@ -450,14 +455,21 @@ def read_imu_csv(path: str | Path, max_gap_s: float = 0.0) -> ImuLog:
             f"{path}: no imu.json beside it (sample kind unknown); use read_csv_log(kind=...)"
         )
     meta = _load_json(jpath)
-    log = read_csv_log(path, _units_map(meta), **_from_meta(meta, str(jpath)), max_gap_s=max_gap_s)
+    log = read_csv_log(
+        path,
+        _units_map(meta),
+        **_from_meta(meta, str(jpath)),
+        max_gap_s=max_gap_s,
+        rate_tol=rate_tol,
+    )
     return replace(log, meta=meta)
 
 
-def read_imu_npz(path: str | Path, max_gap_s: float = 0.0) -> ImuLog:
+def read_imu_npz(path: str | Path, max_gap_s: float = 0.0, rate_tol: float = RATE_TOL) -> ImuLog:
     """Read an NPZ log (arrays ``t``, ``gyro``, ``accel`` and the JSON string ``meta``).
 
-    ``max_gap_s``: the longest run of dropped samples to bridge, s (:func:`read_csv_log`).
+    ``max_gap_s``: the longest run of dropped samples to bridge, s; ``rate_tol``: each
+    interval's relative tolerance (:func:`read_csv_log`).
     """
     path = Path(path)
     try:
@@ -493,7 +505,7 @@ def read_imu_npz(path: str | Path, max_gap_s: float = 0.0) -> ImuLog:
                 f"{path}: array 'filled' has dtype {filled.dtype} and shape {filled.shape}:"
                 f" expected bool ({len(t)},)"
             )
-    rate = validate_time(t, str(path), kw["rate_hz"], max_gap_s=max_gap_s)
+    rate = validate_time(t, str(path), kw["rate_hz"], rate_tol, max_gap_s=max_gap_s)
     lat, lon, alt = kw.get("site_lla", (None, None, None))
     log = ImuLog(
         t,
@@ -509,16 +521,17 @@ def read_imu_npz(path: str | Path, max_gap_s: float = 0.0) -> ImuLog:
         meta,
         filled if filled is not None and filled.any() else None,
     )
-    return _bridged(log, RATE_TOL) if max_gap_s > 0 else log
+    return _bridged(log, rate_tol) if max_gap_s > 0 else log
 
 
-def read_imu_log(path: str | Path, max_gap_s: float = 0.0) -> ImuLog:
+def read_imu_log(path: str | Path, max_gap_s: float = 0.0, rate_tol: float = RATE_TOL) -> ImuLog:
     """Read a bench log by its path: ``.npz``, or ``imu.csv`` / its directory.
 
-    ``max_gap_s``: the longest run of dropped samples to bridge, s (:func:`read_csv_log`).
+    ``max_gap_s``: the longest run of dropped samples to bridge, s; ``rate_tol``: each
+    interval's relative tolerance (:func:`read_csv_log`).
     """
     read = read_imu_npz if Path(path).suffix == ".npz" else read_imu_csv
-    return read(path, max_gap_s)
+    return read(path, max_gap_s, rate_tol)
 
 
 def log_meta(log: ImuLog) -> dict[str, Any]:

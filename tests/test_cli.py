@@ -753,3 +753,5 @@ def test_nav_bridges_dropped_samples_when_asked(static_trial, tmp_path, capsys):
     assert na != nb
     p = run_cli("nav", str(gapped), "--out", str(tmp_path / "bad"), "--max-gap-s", "-1")
     assert p.returncode == 2 and "--max-gap-s = -1.0: expected a number >= 0" in p.stderr
+    p = run_cli("nav", str(gapped), "--out", str(tmp_path / "bad"), "--rate-tol", "0.6")
+    assert p.returncode == 2 and "--rate-tol = 0.6: expected a fraction in (0, 0.5)" in p.stderr

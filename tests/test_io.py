@@ -261,3 +261,22 @@ def test_a_bridged_log_keeps_its_mark_through_npz(tmp_path):
              filled=data["filled"].astype(int), meta=data["meta"])  # fmt: skip
     with pytest.raises(insio.LogError, match="array 'filled' has dtype int64 .* expected bool"):
         insio.read_imu_log(tmp_path / "d.npz")
+
+
+def test_stamps_that_jitter_need_a_wider_rate_tol(tmp_path):
+    """A logger's stamps may jitter while the IMU samples evenly: refused at the default 5 %,
+    read at a tolerance that covers them, with drops still found and bridged."""
+    t, g, a = _samples()
+    rng = np.random.default_rng(9)
+    ts = t + rng.uniform(-0.004, 0.004, t.size)  # +-8 % of an interval each side, at most
+    ts[0] = t[0]
+    keep = np.setdiff1d(np.arange(t.size), [70, 71])
+    p = _write_csv(tmp_path / "imu.csv", HEADER, np.column_stack([ts, g, a])[keep])
+    (tmp_path / "imu.json").write_text(json.dumps({"sample_kind": "point", "rate_hz": 20.0}))
+    with pytest.raises(insio.LogError, match="by more than 5% .*--rate-tol, widens"):
+        insio.read_imu_csv(p, max_gap_s=0.2)
+    log = insio.read_imu_csv(p, max_gap_s=0.2, rate_tol=0.2)
+    assert log.rate_hz == 20.0 and np.flatnonzero(log.filled).tolist() == [70, 71]
+    np.testing.assert_array_equal(log.t[~log.filled], ts[keep])
+    with pytest.raises(insio.LogError, match=r"rate_tol = 0.5: expected a fraction in \(0, 0.5\)"):
+        insio.read_imu_csv(p, rate_tol=0.5)
