@@ -69,7 +69,8 @@ def _add_nav_args(p: argparse.ArgumentParser, defaults: bool) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of every sub-command."""
-    parser = _Parser(prog="insbench", description=(__doc__ or "").splitlines()[0])
+    first = (__doc__ or "").splitlines()[0]
+    parser = _Parser(prog="insbench", description=first.replace("``", ""))
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("drive", help="drive a scenario: truth.csv, config.toml, track.png")

@@ -755,3 +755,17 @@ def test_nav_bridges_dropped_samples_when_asked(static_trial, tmp_path, capsys):
     assert p.returncode == 2 and "--max-gap-s = -1.0: expected a number >= 0" in p.stderr
     p = run_cli("nav", str(gapped), "--out", str(tmp_path / "bad"), "--rate-tol", "0.6")
     assert p.returncode == 2 and "--rate-tol = 0.6: expected a fraction in (0, 0.5)" in p.stderr
+
+
+@pytest.mark.parametrize(
+    "cmd", [[], ["drive"], ["trial"], ["nav"], ["mc"], ["report"], ["perf"], ["figures"]]
+)
+def test_help_is_plain_text(cmd, capsys):
+    """What a person reads in --help carries no reST markup from the docstrings."""
+    with pytest.raises(SystemExit) as exc:
+        main([*cmd, "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert "usage: insbench" in out
+    for mark in ("``", ":func:", ":class:", ":mod:", ":attr:"):
+        assert mark not in out, mark
