@@ -128,69 +128,39 @@ class StandstillDetector:
 
     def _statistic(
         self, gyro: ArrayLike, accel: ArrayLike, dt: float, missing: ArrayLike | None
-    ) -> tuple[Array, Array, Array | None]:
+    ) -> tuple[Array, Array, Array]:
+        """``(T, dev, counts)``: :meth:`statistic` and each window's real samples."""
         x = np.column_stack([np.asarray(gyro, float), np.asarray(accel, float)])
-        if missing is not None and np.any(missing):
-            return self._statistic_real(x, dt, np.asarray(missing, bool).reshape(x.shape[0]))
         sig = np.r_[self.sigma_gyro, self.sigma_accel]
         n = x.shape[0]
         w = self.window(dt)
+        miss = np.zeros(n, bool) if missing is None else np.asarray(missing, bool).reshape(n)
+        cnt = self.counts(dt, miss)
         T = np.full(n, np.nan)
         dev = np.full(n, np.nan)
         if n < w:
-            return T, dev, None
+            return T, dev, cnt
         # Running sums differenced over a window, block by block: a difference of running
         # sums is exact only to the rounding of the sums, so over the whole record one huge
         # (corrupt) sample would spoil every window of the log. Each block of windows has
         # its own sums, centred on its own mean: such a sample spoils its block only (its
-        # windows get NaN, and detect() calls them moving).
-        n_win = n - w + 1
-        stat = np.empty(n_win)
-        fmean = np.empty((n_win, 3))
-        with np.errstate(over="ignore", invalid="ignore"):
-            for a in range(0, n_win, self.BLOCK):
-                b = min(a + self.BLOCK, n_win)
-                xs = x[a : b + w - 1]
-                z = (xs - xs.mean(axis=0)) / sig  # centred for a stable running variance
-                c1 = np.vstack([np.zeros(6), np.cumsum(z, axis=0)])
-                c2 = np.vstack([np.zeros(6), np.cumsum(z * z, axis=0)])
-                s1 = c1[w:] - c1[:-w]
-                s2 = c2[w:] - c2[:-w]
-                # sum over axes of (W-1) s^2 / sigma^2
-                stat[a:b] = np.sum(s2 - s1 * s1 / w, axis=1)
-                cf = np.vstack([np.zeros(3), np.cumsum(xs[:, 3:], axis=0)])
-                fmean[a:b] = (cf[w:] - cf[:-w]) / w
-            h = w // 2
-            T[h : h + stat.size] = stat
-            dev[h : h + stat.size] = np.linalg.norm(fmean, axis=1) - earth.G0
-        return T, dev, None
-
-    def _statistic_real(
-        self, x: Array, dt: float, missing: NDArray[np.bool_]
-    ) -> tuple[Array, Array, Array]:
-        """:meth:`_statistic` over the real samples of each window: ``(T, dev, counts)``."""
-        sig = np.r_[self.sigma_gyro, self.sigma_accel]
-        n = x.shape[0]
-        w = self.window(dt)
-        T = np.full(n, np.nan)
-        dev = np.full(n, np.nan)
-        cnt = self.counts(dt, missing)
-        if n < w:
-            return T, dev, cnt
-        r = np.logical_not(missing).astype(float)[:, None]
+        # windows get NaN, and detect() calls them moving). A missing sample has weight 0.
+        r = np.logical_not(miss).astype(float)[:, None]
         n_win = n - w + 1
         stat = np.empty(n_win)
         fmean = np.empty((n_win, 3))
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            for a in range(0, n_win, self.BLOCK):  # as in _statistic, block by block
+            for a in range(0, n_win, self.BLOCK):
                 b = min(a + self.BLOCK, n_win)
                 xs, rs = x[a : b + w - 1], r[a : b + w - 1]
+                # centred on the block's real mean for a stable running variance
                 z = (xs - np.sum(xs * rs, axis=0) / max(rs.sum(), 1.0)) / sig * rs
                 c0 = np.r_[0.0, np.cumsum(rs[:, 0])]
                 c1 = np.vstack([np.zeros(6), np.cumsum(z, axis=0)])
                 c2 = np.vstack([np.zeros(6), np.cumsum(z * z, axis=0)])
                 cf = np.vstack([np.zeros(3), np.cumsum(xs[:, 3:] * rs, axis=0)])
                 s0 = (c0[w:] - c0[:-w])[:, None]
+                # sum over axes of (N - 1) s^2 / sigma^2 over the window's N real samples
                 stat[a:b] = np.sum((c2[w:] - c2[:-w]) - (c1[w:] - c1[:-w]) ** 2 / s0, axis=1)
                 fmean[a:b] = (cf[w:] - cf[:-w]) / s0
             h = w // 2
@@ -217,7 +187,7 @@ class StandstillDetector:
         T, dev, cnt = self._statistic(gyro, accel, dt, missing)
         if g is not None:
             dev = dev + earth.G0 - g
-        w = self.window(dt) if cnt is None else np.maximum(np.nan_to_num(cnt, nan=2.0), 2.0)
+        w = np.maximum(np.nan_to_num(cnt, nan=2.0), 2.0)  # real samples a window
         thr = chi2.ppf(1.0 - self.p_false_alarm, 6 * (w - 1)) * self.margin
         tol = self.mean_k * (
             np.linalg.norm(self.sigma_accel) / np.sqrt(w) + np.linalg.norm(self.sigma_accel_bias)
