@@ -211,8 +211,7 @@ def validate_time(
     if not (0 < tol < 0.5):  # at 0.5 an interval could be m or m + 1 of them
         raise LogError(f"{source}: rate_tol = {tol!r}: expected a fraction in (0, 0.5)")
     dt = 1.0 / rate_hz if rate_hz is not None else float(np.median(d))
-    m = np.maximum(np.rint(d / dt), 1.0)
-    whole = np.abs(d - m * dt) <= tol * dt  # a whole number of intervals: m - 1 samples lost
+    m, whole = _whole_intervals(d, dt, tol)
     k = np.flatnonzero(~whole | ((m > 1) & ((m - 1) * dt > max_gap_s * (1 + 1e-9))))
     if uniform and len(k):
         i = int(k[0]) + 1
@@ -236,6 +235,17 @@ def validate_time(
             f" from {what} by more than {tol:.0%}{hint}"
         )
     return float(rate_hz) if rate_hz is not None else 1.0 / dt
+
+
+def _whole_intervals(
+    d: Array, dt: float, tol: float
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Return each interval ``d`` as ``m`` intervals ``dt`` (>= 1), and if it is whole.
+
+    Whole within ``tol`` (relative to ``dt``): ``m - 1`` samples were lost before it.
+    """
+    m = np.maximum(np.rint(d / dt), 1).astype(np.int64)
+    return m, np.abs(d - m * dt) <= tol * dt
 
 
 def bridge_gaps(
@@ -262,8 +272,8 @@ def bridge_gaps(
     d = np.diff(t)
     m = np.ones(t.size, dtype=np.int64)  # samples each real one stands for, itself included
     if t.size > 1:
-        m[1:] = np.maximum(np.rint(d / dt), 1).astype(np.int64)
-        if np.any(np.abs(d - m[1:] * dt) > tol * dt):
+        m[1:], whole = _whole_intervals(d, dt, tol)
+        if not whole.all():
             raise ValueError("bridge_gaps: an interval is not a whole number of 1/rate_hz")
     pos = np.cumsum(m) - 1  # index of each real sample on the full grid
     N = int(pos[-1]) + 1 if t.size else 0
