@@ -294,6 +294,7 @@ def navigate(
     """
     t = np.asarray(t, dtype=float)
     fill = None if filled is None else np.asarray(filled, bool).reshape(t.size)
+    measured = np.ones(t.size, bool) if fill is None else ~fill  # the samples that are data
     delays = channel_delays(options.imu_delay_s)
     rho = None
     if not options.align_given and t.size > 2:
@@ -302,7 +303,7 @@ def navigate(
         raw = np.hstack([np.asarray(gyro, float), np.asarray(accel, float)])
         k = t <= t[0] + static_s
         still = raw[k]
-        real = np.ones(still.shape[0], bool) if fill is None else ~fill[k]
+        real = measured[k]
         if real.sum() > 10:
             x = (still - still[real].mean(axis=0)) * real[:, None]
             pair = real[1:] & real[:-1]  # neighbours both sampled, neither filled
@@ -329,8 +330,7 @@ def navigate(
         w = (t > t_first) & (t <= t_first + options.align_s + 1e-9)
         if kind == "point":
             w = (t >= t_first) & (t <= t_first + options.align_s + 1e-9)
-        if fill is not None:  # measurements only: a put-back sample is no evidence
-            w &= ~fill
+        w &= measured  # a put-back sample is no evidence
         if options.yaw == "known":
             if init.yaw is None:
                 raise ValueError("yaw = known: an initial yaw must be given (--init-yaw-deg)")
@@ -350,9 +350,7 @@ def navigate(
         rpy = alignment.rpy
         q0 = alignment.q_nb
     if options.calibrate_s > 0 and not options.align_given:
-        w = (t >= t_first) & (t <= t_first + options.calibrate_s + 1e-9)
-        if fill is not None:
-            w &= ~fill
+        w = (t >= t_first) & (t <= t_first + options.calibrate_s + 1e-9) & measured
         cal = calibrate.calibrate_static(
             t[w],
             gyro[w],
