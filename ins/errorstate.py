@@ -718,6 +718,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     hc_odo = np.zeros((1, nc))
     hc_gnss = np.zeros((3, nc))
     gnss_tau = gnss_corr[3]  # the fixes' correlated error (ins.consider.GNSS_ERR), 0: none
+    if gnss_tau > 0.0:  # a fix reads it whole: z = ... + e
+        for i in range(3):
+            hc_gnss[i, GNSS_ERR + i] = -1.0
     rows_nhc = np.array([1, 2])
     rows_odo = np.array([0])
     q_a_k = np.empty(3)  # this step's accelerometer density^2 (still_q_a at a standstill)
@@ -991,7 +994,6 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 lever_mem[12] = t[k]
                 for i in range(3):
                     y3[i] += c_hat[GNSS_ERR + i]
-                    hc_gnss[i, GNSS_ERR + i] = -1.0
                     R3[i, i] = max(R3[i, i] - gnss_corr[i] * gnss_corr[i], 0.0)
             nis = _update_c(
                 P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc_gnss, R3, S3, gate, vertical,
