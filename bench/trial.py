@@ -306,11 +306,14 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
     aux: dict[str, Any] = {
         # The IMU channels are advanced by their delays in the pipeline (NavOptions).
         # ZUPT: where the detector fires the car stands to 0.1 mm/s rms (at the 20 Hz
-        # stamps, seeds 1-3); every 4th sample (0.2 s), with the accelerometer noise at rest
-        # from the samples (1 s windows), a sigma of 0.35 mm/s gave a ZUPT NIS of 2.85 of
-        # 3 (triangle-3-stops, 30 seeds; 0.25 mm/s: 3.2), but its innovations were
-        # correlated (lag 1: +0.176, white within 0.016): the standing INS drifts smoothly.
-        # Every 8th (0.4 s) at 0.4 mm/s they are white (+0.013 within 0.023), NIS 2.98.
+        # stamps, seeds 1-3), the sigma here, every 8th sample (0.4 s): at every 4th (0.2 s)
+        # the innovations were correlated (lag 1: +0.176, white within 0.016; the standing
+        # INS drifts smoothly), every 8th they are white. The accelerometer noise at rest
+        # is the samples' (1 s windows) as a density (ins.aids.rest_accel_noise). Taken as
+        # one sample's variance instead, it was 0.45 of the density on z, and only a sigma
+        # four times the car's (0.4 mm/s) brought the ZUPT NIS to 3, with the velocity at
+        # rest below its band just after every ZUPT (triangle-3-stops, 30 seeds, in band at
+        # rest 0.54 against 0.63 now).
         # NHC: applied every 0.4 s, longer than the rear contact's bounce (0.021 m/s rms,
         # correlated over 0.15 s) and slip residual are correlated, so each update is
         # nearly independent. Vertical: the bounce grows with
@@ -329,7 +332,7 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # 2.5-3.2 ms on seeds 1-10, median 2.9 ms).
         "aid_config": AidConfig(
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
-            zupt_sigma_m_s=0.0004,
+            zupt_sigma_m_s=0.0001,
             zupt_interval_s=0.4,
             rest_noise_window_s=1.0,
             nhc_sigma_m_s=(0.007, 0.0055),

@@ -349,16 +349,25 @@ def rest_accel_noise(
     """Accelerometer white-noise density^2 (n, 3), (m/s^2)^2/Hz, from the samples themselves.
 
     The variance of each axis over a centred window of ``window_s`` (edges padded with the
-    end samples) times ``dt``; at least 1 % of the error model's density^2 and never above it
-    (:attr:`AidConfig.rest_noise_window_s`). Meant for standstills only, where the samples
-    vary by their noise alone. ``missing`` (n,) bool: samples that are no measurement
-    (``ins.io.bridge_gaps``), left out of the variance (a window of none: the model's).
+    end samples), made a density by the model's own ratio of density^2 to one sample's
+    variance, ``N^2 / (sigma_s^2 dt)``; at least 1 % of the error model's density^2 and
+    never above it (:attr:`AidConfig.rest_noise_window_s`). That ratio is 1 for white
+    samples (``dt`` times the variance). An anti-alias low-pass, and the interpolation that
+    advances a channel by its delay (``ins.pipeline.interpolated_noise``), lower one
+    sample's variance but not the density that the velocity integrates: the paper's chain,
+    its z accelerometer advanced by 0.37 of a sample, has 2.2. Meant for standstills only,
+    where the samples vary by their noise alone. ``missing`` (n,) bool: samples that are no
+    measurement (``ins.io.bridge_gaps``), left out of the variance (a window of none: the
+    model's).
     """
     from numpy.lib.stride_tricks import sliding_window_view
 
     a = np.asarray(accel, float).reshape(-1, 3)
     half = max(1, int(round(0.5 * window_s / dt)))
     q_model = np.asarray(model.accel_noise_density_m_s2_rthz, float) ** 2
+    s_a = np.asarray(model.sample_sigmas(dt)[1], float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(s_a > 0.0, q_model / (s_a * s_a * dt), 1.0)  # density^2 per variance
     if missing is not None and np.any(missing):
         real = ~np.asarray(missing, bool).reshape(-1)
         pad = np.pad(np.where(real[:, None], a, 0.0), ((half, half), (0, 0)), mode="edge")
@@ -368,12 +377,13 @@ def rest_accel_noise(
             cnt = sliding_window_view(r, k, axis=0).sum(axis=2)
             s1 = sliding_window_view(pad, k, axis=0).sum(axis=2)
             s2 = sliding_window_view(pad * pad, k, axis=0).sum(axis=2)
-            var = np.where(cnt > 1, (s2 - s1 * s1 / cnt) / np.maximum(cnt, 1.0), q_model / dt)
-        return np.clip(var * dt, 0.01 * q_model, q_model)
+            var = (s2 - s1 * s1 / cnt) / np.maximum(cnt, 1.0)
+            q = np.where(cnt > 1, var * dt * ratio, q_model)
+        return np.clip(q, 0.01 * q_model, q_model)
     pad = np.pad(a, ((half, half), (0, 0)), mode="edge")
     with np.errstate(over="ignore", invalid="ignore"):  # a corrupt sample: its windows' own
         var = sliding_window_view(pad, 2 * half + 1, axis=0).var(axis=2)
-    return np.clip(var * dt, 0.01 * q_model, q_model)
+    return np.clip(var * dt * ratio, 0.01 * q_model, q_model)
 
 
 def build_schedule(

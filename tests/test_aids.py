@@ -878,6 +878,37 @@ def test_rest_noise_is_the_accelerometer_samples_own_variance():
     assert not s0.still_q_a.any()
 
 
+def test_rest_noise_is_the_density_that_the_velocity_integrates():
+    """A channel advanced by its delay: one sample's variance falls, the density does not.
+
+    White noise interpolated at 0.37 of a sample has ``(1 - a)^2 + a^2`` = 0.53 of its
+    variance in one sample; its density, the variance of long sums over their length, is
+    the raw noise's. The rest noise must be that density (the velocity integrates it), and
+    the model of the advanced samples (``interpolated_noise``) says how the two relate.
+    """
+    from ins.pipeline import advance_channels, interpolated_noise
+
+    rng = np.random.default_rng(11)
+    n, sd = 20000, 0.004
+    t = np.arange(1, n + 1) * DT
+    raw = rng.normal(0.0, sd, (n, 3))
+    delays = (0.0,) * 3 + (0.0, 0.15 * DT, 0.37 * DT)
+    _, adv = advance_channels(t, np.zeros((n, 3)), raw, delays)
+    # a model twice as noisy as the samples, so that its cap leaves every window alone
+    model = dataclasses.replace(MODEL, accel_noise_density_m_s2_rthz=(2 * sd * np.sqrt(DT),) * 3)
+    model_adv = interpolated_noise(model, delays, t)
+    q = aids.rest_accel_noise(adv, DT, 10.0, model_adv)[200:-200]
+    # the oracle: the variance of 20-sample sums of the advanced samples, per sample
+    sums = adv[: n // 20 * 20].reshape(-1, 20, 3).sum(axis=1)
+    density = sums.var(axis=0) / 20 * DT
+    np.testing.assert_allclose(q.mean(axis=0), density, rtol=0.15)  # 1000 sums: se 4.5 %
+    np.testing.assert_allclose(q.mean(axis=0), sd**2 * DT, rtol=0.03)
+    # taken as one sample's variance, z reads about half of it
+    one = aids.rest_accel_noise(adv, DT, 10.0, model)[200:-200].mean(axis=0)
+    a = np.array([0.0, 0.15, 0.37])
+    np.testing.assert_allclose(one / (sd**2 * DT), (1 - a) ** 2 + a**2, rtol=0.03)
+
+
 def test_rest_noise_leaves_out_the_samples_put_back_for_dropped_ones():
     """Over the real samples only: the variance of what was measured, not of the chord."""
     rng = np.random.default_rng(5)
