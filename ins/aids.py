@@ -123,7 +123,7 @@ class AidConfig:
 
     #: velocity of a standing car (suspension sway), m/s, 1 sigma of one ZUPT. The default
     #: is loose, for a ZUPT at every sample of an unknown vehicle; the bench car stands to
-    #: 0.1 mm/s rms where the detector fires (its settings, 0.4 mm/s every 0.4 s, are in
+    #: 0.1 mm/s rms where the detector fires (its settings, 0.1 mm/s every 0.4 s, are in
     #: bench.trial.aiding_data)
     zupt_sigma_m_s: float = 0.0015
     #: time between ZUPT updates at a standstill, s (0: every sample; the ZARU has its own,
@@ -137,10 +137,11 @@ class AidConfig:
     #: counts the same noise several times as independent information on the gyro bias.
     zaru_interval_s: float = 0.0
     #: window, s, over which the accelerometer samples' own variance (per axis, centred)
-    #: sets the accelerometer white noise at a standstill, never above the error model's
-    #: (0: the model's throughout). An A/D whose input noise is below one count holds one
-    #: code at rest and has no noise there (the paper's x accelerometer on some seeds);
-    #: the floor is 1 % of the model's variance.
+    #: sets the accelerometer white noise at a standstill, as a density
+    #: (:func:`rest_accel_noise`), never above the error model's (0: the model's
+    #: throughout). An A/D whose input noise is below one count holds one code at rest and
+    #: has no noise there (the paper's x accelerometer on some seeds); the floor is 1 % of
+    #: the model's variance.
     rest_noise_window_s: float = 0.0
     zaru_extra_rad_s: float = 1e-4  #: added in quadrature to the gyro sample noise: sway
     #: lateral, vertical velocity of the NHC point, m/s: applied at every sample, the white
