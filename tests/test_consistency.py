@@ -13,10 +13,10 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 3.13 / 2.50 / 2.83 (position, velocity, attitude; 3 expected), 94 / 72 / 100 % of
-the epochs in band; NIS means ZUPT 3.01 (3), ZARU 2.84 (3), NHC 1.22 (2), odometer 1.09 (1),
-90 / 94 / 34 / 93 % in band (this module's 99 % band: velocity NEES 85 %, NIS ZUPT 97, NHC
-53, odometer 98 %); with the odometer's speeds as white noise (before its tick rounding
+NEES means 3.14 / 2.53 / 2.83 (position, velocity, attitude; 3 expected), 95 / 75 / 100 % of
+the epochs in band; NIS means ZUPT 2.91 (3), ZARU 2.84 (3), NHC 1.22 (2), odometer 1.09 (1),
+91 / 94 / 34 / 93 % in band (this module's 99 % band: velocity NEES 88 %, NIS ZUPT 98, NHC
+52, odometer 98 %); with the odometer's speeds as white noise (before its tick rounding
 became a state, ``AidConfig.odo_noise``) the velocity read 64 % (99 %: 78 %) and the ZUPT
 88 %; before the ZARU carried its noise's covariance with the attitude
 (``ins.errorstate.filter_loop``) the ZUPT read 79 % (99 %: 92 %). The odometer's zero
@@ -39,15 +39,21 @@ horizontal innovations 0.5 of their variance); and an A/D that holds one code at
 no noise there at all (the paper's x accelerometer on seeds 1, 6, 8). Applied every 4th
 sample, with the accelerometer noise at rest from the samples themselves and a sigma of
 0.35 mm/s, its NIS was 2.85, but its innovations were correlated (lag 1 +0.18); every 8th
-sample (0.4 s) at 0.4 mm/s (``bench.trial.aiding_data``) they are white and the NIS 2.98.
+sample (0.4 s) at 0.4 mm/s they were white and the NIS 2.98. That sigma, four times the
+car's, made up for a rest noise that was one sample's variance: the advance by the
+channel delays interpolates the z accelerometer and halves that variance, not the density
+the velocity integrates. Since the rest noise is the density (``ins.aids.rest_accel_noise``)
+the ZUPT is at the car's 0.1 mm/s (``bench.trial.aiding_data``): velocity 72 -> 75 %, ZUPT
+90 -> 91 %, and the same way on three more seed sets (``results/findings.md``, "The rest
+noise as a density").
 What is left: the additive velocity error carries the second order v psi^2/2 of the
 heading error late in the run (velocity NEES 5-8 over the last lap; 3-4 since the NHC and
 the odometer take its mean out, ``ins.measurements.body_velocity_second_order``; its
 variance is in the reported covariance, ``ins.measurements.velocity_second_order_cov``,
 which on seeds 31-60, 61-90 and 91-120 takes the velocity from 50 / 49 / 46 % of the epochs
 in band to 75 / 79 / 75 %, and on these 30 seeds, whose heading draws are small, from 66 to
-64 %), at rest the velocity claims too little (the ZUPT's
-sigma is above what the car does), and the NHC's lateral sigma still exceeds its
+64 %), at rest the velocity claims too little (before the detector calls a standstill,
+and the horizontal late in a stop), and the NHC's lateral sigma still exceeds its
 innovations. These 30 seeds are also 30 draws of each run's
 constant sensor errors: their z gyro scale errors have an rms of 0.83 % against the
 model's 1 %, so the heading and the velocity across the track read low (per axis, e^2 /
@@ -61,7 +67,9 @@ With the spaced, truthful ZUPT above: 2.193 > 1.284 > 1.222 m (seeds 1-30), 2.31
 1.115 m (31-60), 2.778 > 1.186 > 0.815 m (1-10); with the second order's mean, 2.193 > 1.283
 > 1.220 m (1-30) and 2.778 > 1.198 > 0.854 m (1-10); with the ZUPT every 0.4 s at 0.4 mm/s,
 2.309 > 1.395 > 1.133 m (1-30) and 2.721 > 1.447 > 0.876 m (1-10); with the odometer's
-zero runs left out, 2.309 > 1.395 > 1.134 m (1-30) and 2.721 > 1.447 > 0.887 m (1-10).
+zero runs left out, 2.309 > 1.395 > 1.134 m (1-30) and 2.721 > 1.447 > 0.887 m (1-10);
+with the rest noise as a density and the ZUPT at 0.1 mm/s, 2.182 > 1.409 > 1.180 m (1-30)
+and 2.827 > 1.360 > 0.909 m (1-10).
 The seeds' final errors spread far more than the steps between the medians (before it, the
 zupt+nhc less zupt difference had sd 1.6 m over 200 seeds), so the medians of 10 or 30
 seeds are a weak ranking: the report's 200 seeds and paired differences are the stronger
