@@ -380,11 +380,12 @@ def rest_accel_noise(
             s2 = sliding_window_view(pad * pad, k, axis=0).sum(axis=2)
             var = (s2 - s1 * s1 / cnt) / np.maximum(cnt, 1.0)
             q = np.where(cnt > 1, var * dt * ratio, q_model)
-        return np.clip(q, 0.01 * q_model, q_model)
-    pad = np.pad(a, ((half, half), (0, 0)), mode="edge")
-    with np.errstate(over="ignore", invalid="ignore"):  # a corrupt sample: its windows' own
-        var = sliding_window_view(pad, 2 * half + 1, axis=0).var(axis=2)
-    return np.clip(var * dt * ratio, 0.01 * q_model, q_model)
+    else:
+        pad = np.pad(a, ((half, half), (0, 0)), mode="edge")
+        with np.errstate(over="ignore", invalid="ignore"):  # a corrupt sample: its windows' own
+            var = sliding_window_view(pad, 2 * half + 1, axis=0).var(axis=2)
+        q = var * dt * ratio
+    return np.clip(q, 0.01 * q_model, q_model)
 
 
 def build_schedule(
