@@ -188,7 +188,9 @@ class StandstillDetector:
         if g is not None:
             dev = dev + earth.G0 - g
         w = np.maximum(np.nan_to_num(cnt, nan=2.0), 2.0)  # real samples a window
-        thr = chi2.ppf(1.0 - self.p_false_alarm, 6 * (w - 1)) * self.margin
+        # a window holds one of few sample counts: the quantile once per count, not per sample
+        counts, which = np.unique(w, return_inverse=True)
+        thr = (chi2.ppf(1.0 - self.p_false_alarm, 6 * (counts - 1)) * self.margin)[which]
         tol = self.mean_k * (
             np.linalg.norm(self.sigma_accel) / np.sqrt(w) + np.linalg.norm(self.sigma_accel_bias)
         )
