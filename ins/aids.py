@@ -431,8 +431,9 @@ def build_schedule(
     s = Schedule(n)
     s.gyro_sigma = gyro_sample_sigma(model, dt)
     if rest_var.any() and n:
-        # The bias a standstill estimates holds the rest offset: it changes where the car
-        # starts or stops, and at the first sample if navigation starts on the move.
+        # An undithered A/D's rest offset is new at every standstill and gone on the move
+        # (ins.errorstate, "Rest offset"): where the car starts or stops, and at the first
+        # sample if navigation starts on the move.
         s.rest_change[1:] = still[1:] != still[:-1]
         s.rest_change[0] = not still[0]
         s.rest_var = rest_var

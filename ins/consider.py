@@ -67,8 +67,10 @@ Array = NDArray[np.float64]
 #: (i, j) = (0,1), (0,2), (1,0), (1,2), (2,0), (2,1); 10-12 and 13-18 the same for the
 #: accelerometer (acting on the specific force less the gravity it reads at rest); 19-22
 #: the aid-model parameters (module docstring); 23-25 the odometer's tick rounding and
-#: rolling radius (below); 26-28 the GNSS fixes' correlated error (below).
-N_CONSIDER = 29
+#: rolling radius (below); 26-28 the GNSS fixes' correlated error (below); 29-34 the A/D's
+#: rest offsets (below). The filter carries 26 columns, 29 with GNSS's, 35 with the offsets
+#: (a quantised model).
+N_CONSIDER = 35
 #: consider indices of the NHC point's model: 19 its forward position error (m, the point
 #: at ``l + (c, 0, 0)``), 20 its slip coefficient error (s, ``v_y = (slip + c) w_z v_x``)
 NHC_POINT, NHC_SLIP = 19, 20
@@ -90,6 +92,11 @@ ODO_ROLL = 25
 #: axis, estimated. Without it a fix a second is taken as independent of the last, and the
 #: filter soon claims a position the fixes' common error does not allow.
 GNSS_ERR = 26
+#: an undithered A/D's rest offsets (29-31 accelerometer x, y, z, m/s^2; 32-34 gyro, rad/s):
+#: at a standstill a sample's error is its bias plus a constant of up to half a count, new
+#: at every stop and gone when the car moves (ins.errorstate, "Rest offset"): a fresh
+#: parameter at each stop, acting on the samples only while the car stands.
+REST_OFF = 29
 _MIS_PAIRS = np.array([[0, 1], [0, 2], [1, 0], [1, 2], [2, 0], [2, 1]], dtype=np.int64)
 
 

@@ -71,14 +71,27 @@ the epochs in the 95 % band).
 Rest offset. An A/D whose input noise is well below one count (the paper's accelerometers:
 0.15 counts) has a mean output at a standstill off the true value by a constant of up to half
 a count (one code held where the rest value sits mid-code, a smaller offset near a code
-edge, where the noise still toggles it); the bias a standstill estimates includes it, and it
-changes whenever the car starts or stops (vibration then dithers the converter, or the new
-rest sits elsewhere in its code). The
-schedule flags those samples (``rest_change``) and the loop adds the offset's variance
-(:meth:`ins.imu_model.ImuErrorModel.rest_offset_sigmas`) to the bias covariance there.
-Measured on ``triangle-3-stops`` (30 seeds, zupt+nhc+odo): the tilt NEES was 1.4 times its
-dimension with the A/D and 1.0 without it; with the rest offset modelled the attitude NEES
-went from 3.5 to 2.7 (89 to 99 % of the epochs in the 95 % band).
+edge, where the noise still toggles it). It is new at every standstill (the new rest sits
+elsewhere in its code) and gone while the car moves (vibration then dithers the
+converter). The schedule flags where the detected standstills begin and end
+(``rest_change``; the log starts at one) and the loop keeps which it is in (``lever_mem``).
+Leaving the alignment's standstill, whose offsets the levelling and the calibration took
+into the bias and ``P0``, adds their variance
+(:meth:`ins.imu_model.ImuErrorModel.rest_offset_sigmas`) to the bias covariance: a change
+of the samples' error that nothing before told from the bias. At every later standstill the
+offsets are fresh parameters (:data:`ins.consider.REST_OFF`, estimated while the car
+stands) that act there only: ``d dv/dt += C e_a``, ``d psi/dt -= C e_g``
+(:func:`_rest_offset_propagate`), a ZARU reads ``e_g``, and the samples are compensated by
+their estimates. The bias keeps what the drive taught it. Measured on ``triangle-3-stops``
+(zupt+nhc+odo, the share of the epochs in the 95 % band, seeds 1-30 / 31-60 / 61-90 /
+91-120): with the offsets' variance added to the bias at every start and stop instead, the
+bias forgot at each start what it had learnt, and the velocity was in band on 0.750 / 0.793
+/ 0.810 / 0.813 of the epochs, the attitude on 1.000 / 0.978 / 0.820 / 0.676, the position
+on 0.954 / 0.990 / 0.969 / 0.931; with the offsets as parameters 0.771 / 0.855 / 0.802 /
+0.844, 0.995 / 0.993 / 0.965 / 0.894 and 0.982 / 0.989 / 0.968 / 0.962 (median final error
+1.180 / 1.161 / 1.433 / 1.210 -> 1.197 / 1.126 / 1.425 / 1.254 m). Without any rest offset
+in the model the attitude leaves its band (0.216 on seeds 1-30: roll 2.39 of 1). Before
+that, the tilt NEES was 1.4 times its dimension with the A/D and 1.0 without it.
 
 Lever arms (NHC, odometer): ``omega x l`` uses the rate at the state's time, the point
 sample itself, or for interval means ``1.5 w_k - 0.5 w_(k-1)``. The gyro scale-factor and
@@ -123,6 +136,7 @@ from ins.consider import (
     ODO_TICK,
     ODO_TICK_NEXT,
     ODO_TURN,
+    REST_OFF,
     consider_propagate,
     consider_variances,
     lever_consider_columns,
@@ -528,6 +542,51 @@ def _fresh_parameter(pxc, Pcc, c_hat, c, var):
 
 
 @numba.njit(cache=True)
+def _rest_offset_propagate(P, pxc, Pcc, C, dt, G, GP):
+    """Carry the rest offsets (ins.consider.REST_OFF) through a standstill step.
+
+    The samples' error there is bias plus offset: ``d dv/dt += C e_a``, ``d psi/dt -= C
+    e_g``, ``G`` (6, nc) their columns over the step (dv rows, then psi rows). After
+    :func:`ins.consider.consider_propagate`, whose ``Phi pxc`` the offsets' columns still
+    hold (no other parameter is correlated with a fresh offset): ``P += A G^T + G A^T + G
+    Pcc G^T`` with ``A = pxc`` in those columns, then ``pxc += G Pcc``.
+    """
+    n = P.shape[0]
+    nc = pxc.shape[1]
+    G[:, :] = 0.0
+    for r in range(3):
+        for i in range(3):
+            G[r, REST_OFF + i] = C[r, i] * dt
+            G[3 + r, REST_OFF + 3 + i] = -C[r, i] * dt
+    for r in range(6):
+        for c in range(nc):
+            s = 0.0
+            for e in range(REST_OFF, REST_OFF + 6):
+                s += G[r, e] * Pcc[e, c]
+            GP[r, c] = s
+    for r in range(6):
+        row = DV + r if r < 3 else PSI + r - 3
+        for i in range(n):
+            s = 0.0
+            for c in range(REST_OFF, REST_OFF + 6):
+                s += pxc[i, c] * G[r, c]
+            P[i, row] += s
+            P[row, i] += s
+    for r in range(6):
+        row = DV + r if r < 3 else PSI + r - 3
+        for q in range(6):
+            rq = DV + q if q < 3 else PSI + q - 3
+            s = 0.0
+            for c in range(REST_OFF, REST_OFF + 6):
+                s += GP[r, c] * G[q, c]
+            P[row, rq] += s
+    for r in range(6):
+        row = DV + r if r < 3 else PSI + r - 3
+        for c in range(nc):
+            pxc[row, c] += GP[r, c]
+
+
+@numba.njit(cache=True)
 def _half_step_noise(C, q_a, q_g, dt, H, cxv, R):
     """Set ``cxv`` (15, 1) and add to ``R`` (1, 1) the noise ``-H w / 2`` of a measurement.
 
@@ -717,6 +776,14 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     hc3, hc2 = np.zeros((3, nc)), np.zeros((2, nc))
     hc_odo = np.zeros((1, nc))
     hc_gnss = np.zeros((3, nc))
+    rest_cols = nc >= REST_OFF + 6  # the A/D's rest offsets as consider parameters
+    hc_zaru = np.zeros((3, nc))
+    if rest_cols:
+        consider = True
+        for i in range(3):
+            hc_zaru[i, REST_OFF + 3 + i] = -1.0  # a ZARU reads the gyro's rest offset
+    G_r = np.zeros((6, nc))
+    GP_r = np.zeros((6, nc))
     gnss_tau = gnss_corr[3]  # the fixes' correlated error (ins.consider.GNSS_ERR), 0: none
     if gnss_tau > 0.0:  # a fix reads it whole: z = ... + e
         for i in range(3):
@@ -776,6 +843,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         compensate_rate(gyro[k], bias, c_hat, w)
         for i in range(3):
             f[i] = accel[k, i] - bias[i]
+        if rest_cols and 0.0 < lever_mem[13] < 1.5:  # at a standstill: less its offsets
+            for i in range(3):
+                f[i] -= c_hat[REST_OFF + i]
+                w[i] -= c_hat[REST_OFF + 3 + i]
         dcm_jit(x, C)
         # Scale factors and misalignments act on the specific force less the gravity it
         # reads at rest (that part is a constant bias, absorbed by the levelling and the
@@ -806,14 +877,29 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                     pxc[2, c] = pxc[5, c] = 0.0
             if consider:
                 consider_propagate(P, F, pxc, Pcc, C, w, fd, dt, _PATTERN, A_c)
+                if rest_cols and 0.0 < lever_mem[13] < 1.5:
+                    _rest_offset_propagate(P, pxc, Pcc, C, dt, G_r, GP_r)
             if roll_tau > 0.0:
                 v_x = abs(_forward_speed(C, x))
                 sig = odo_roll[0] + odo_roll[1] * v_x
                 _gauss_markov_parameter(pxc, Pcc, c_hat, ODO_ROLL, dt / roll_tau, sig * sig)
         t_prev = t[k]
         if rest_change[k]:
-            for i in range(6):
-                P[BA + i, BA + i] += rest_var[i]
+            if rest_cols:
+                if lever_mem[13] > 1.5:  # it leaves the alignment's standstill, whose
+                    # offsets the levelling put into the bias (and P0): as one change of it
+                    lever_mem[13] = 0.0
+                    for i in range(6):
+                        P[BA + i, BA + i] += rest_var[i]
+                elif lever_mem[13] > 0.0:  # the car starts: the offsets stop acting
+                    lever_mem[13] = 0.0
+                else:  # it stops: new offsets
+                    lever_mem[13] = 1.0
+                    for i in range(6):
+                        _fresh_parameter(pxc, Pcc, c_hat, REST_OFF + i, rest_var[i])
+            else:
+                for i in range(6):
+                    P[BA + i, BA + i] += rest_var[i]
         if vel_flag[k]:
             if zupt_oc[0] > 0.0:
                 zupt_model(x, vel_z[k], vel_sigma[k], y3, H3, R3)
@@ -832,6 +918,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             dcm_jit(x, C)
         if do_zaru:
             zaru_model(x, C, bias, g_old if kind == KIND_POINT else gyro[k], zaru_sigma, y3, H3, R3)
+            if rest_cols:
+                for i in range(3):
+                    y3[i] += c_hat[REST_OFF + 3 + i]
             # cov(psi, v): the sample's noise n turned the attitude by -C n dt, and the
             # ZARU's noise is -n (y = b^ + omega_ie - omega_m). The attitude holds no more
             # of it than the step's process noise gave it, q_g dt: a sample sigma above the
@@ -844,7 +933,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 for i in range(3):
                     cx_zaru[PSI + i, j] = dt * C[i, j] * s_n * s_n
             nis = _update_c(
-                P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc3, R3, S3, gate, vertical, save,
+                P, pxc, Pcc, x, bias, c_hat, dx, dc, y3, H3, hc_zaru, R3, S3, gate, vertical, save,
                 keep_still, est, change, cx_zaru,
             )
             n_log = _log(
@@ -1268,11 +1357,25 @@ class ErrorStateFilter:
         #: forward speed at the odometer point after the previous sample (10; 11: less its
         #: lever term, the tick model's; NaN before the first), the time of the last GNSS
         #: fix whose correlated error was carried (12; NaN before the first)
-        self.lever_mem = np.zeros(13)
-        self.lever_mem[10:] = np.nan
+        self.lever_mem = np.zeros(14)
+        self.lever_mem[10:13] = np.nan
+        self.lever_mem[13] = 2.0  # 13: at the alignment's standstill (2), at a later one (1)
         #: whether an NHC or odometer update was scheduled yet (the reported covariance)
         self.body_aided = False
         self.report_second_order = bool(report_second_order)
+
+    def _widen(self, nc: int) -> None:
+        """Give the consider block ``nc`` columns (new ones: zero, not estimated)."""
+        k0 = self.pxc.shape[1]
+        if nc <= k0:
+            return
+        assert self.Pcc is not None
+        self.pxc = np.hstack([self.pxc, np.zeros((N_STATES, nc - k0))])
+        Pcc = np.zeros((nc, nc))
+        Pcc[:k0, :k0] = self.Pcc
+        self.Pcc = Pcc
+        self.est = np.r_[self.est, np.zeros(nc - k0)]
+        self.c_hat = np.r_[self.c_hat, np.zeros(nc - k0)]
 
     def run(
         self,
@@ -1319,16 +1422,19 @@ class ErrorStateFilter:
             self.est[ODO_TICK] = self.est[ODO_TICK_NEXT] = 1.0
         if float(schedule.odo_roll[2]) > 0.0:  # its rolling-radius error, likewise
             self.est[ODO_ROLL] = 1.0
-        if float(schedule.gnss_corr[3]) > 0.0 and self.pxc.shape[1] == GNSS_ERR:
+        gs = slice(GNSS_ERR, GNSS_ERR + 3)
+        if float(schedule.gnss_corr[3]) > 0.0 and (
+            self.pxc.shape[1] == GNSS_ERR or self.est[GNSS_ERR] == 0.0
+        ):
             # the fixes' correlated error: its columns, estimated from its stationary prior
-            self.pxc = np.hstack([self.pxc, np.zeros((N_STATES, 3))])
-            Pcc = np.zeros((N_CONSIDER, N_CONSIDER))
-            Pcc[:GNSS_ERR, :GNSS_ERR] = self.Pcc
-            gs = slice(GNSS_ERR, GNSS_ERR + 3)
-            Pcc[gs, gs] = np.diag(np.asarray(schedule.gnss_corr[:3], float) ** 2)
-            self.Pcc = Pcc
-            self.est = np.r_[self.est, np.ones(3)]
-            self.c_hat = np.r_[self.c_hat, np.zeros(3)]
+            self._widen(GNSS_ERR + 3)
+            self.Pcc[gs, gs] = np.diag(np.asarray(schedule.gnss_corr[:3], float) ** 2)
+            self.est[gs] = 1.0
+        if np.any(np.asarray(schedule.rest_var) > 0.0) and self.pxc.shape[1] < N_CONSIDER:
+            # the A/D's rest offsets: estimated while the car stands, none yet (the
+            # alignment's standstill has its offsets in the bias; filter_loop)
+            self._widen(N_CONSIDER)
+            self.est[REST_OFF : REST_OFF + 6] = 1.0
         self.body_aided = self.body_aided or bool(
             np.any(schedule.nhc_flag) or np.any(schedule.odo_flag)
         )

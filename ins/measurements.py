@@ -516,11 +516,12 @@ _FILLED: Any = None
 class Schedule:
     """Measurements prepared for the filter loop, one row per IMU sample (n samples).
 
-    A flag ``*_flag[k]`` applies that measurement after sample k; ``rest_change[k]`` adds
-    ``rest_var`` (6,) (accelerometer then gyro bias variances, (m/s^2)^2 and (rad/s)^2)
-    to the bias covariance after sample k, where the car starts or stops (the offset an
-    undithered A/D holds at rest changes:
-    :meth:`ins.imu_model.ImuErrorModel.rest_offset_sigmas`). Per-sample values:
+    A flag ``*_flag[k]`` applies that measurement after sample k; ``rest_change[k]`` marks
+    where the car starts or stops after sample k (the log starts at a standstill), where
+    the offset an undithered A/D holds at rest changes, of variances ``rest_var`` (6,)
+    (accelerometer then gyro, (m/s^2)^2 and (rad/s)^2;
+    :meth:`ins.imu_model.ImuErrorModel.rest_offset_sigmas`; ins.errorstate, "Rest
+    offset"). Per-sample values:
     ``vel_z`` (n, 3) m/s and ``vel_sigma`` (n, 3) (ZUPT: zeros and the ZUPT sigma),
     ``still_q_a`` (n, 3) the accelerometer white-noise density^2 ((m/s^2)^2/Hz) of the step
     that ends at sample k where it is > 0 (the samples' own at a standstill:

@@ -636,7 +636,7 @@ def test_a_gnss_error_first_scheduled_mid_stream_is_the_run_in_one():
         if b <= 150:
             part.gnss_corr = np.zeros(4)  # not named before the fixes start
         parts.append(f.run(t[a:b], gyro[a:b], accel[a:b], part, record_cov=True))
-        assert f.pxc.shape[1] == (es.N_CONSIDER if b > 150 else 26)
+        assert f.pxc.shape[1] == (es.GNSS_ERR + 3 if b > 150 else es.GNSS_ERR)
     assert np.array_equal(np.vstack([p.x for p in parts]), whole.x)
     assert np.array_equal(np.vstack([p.P for p in parts]), whole.P)
     assert np.array_equal(parts[-1].c_hat, whole.c_hat) and whole.c_hat[26:].any()

@@ -116,7 +116,7 @@ NOT_YET = pytest.mark.xfail(strict=True, reason="not yet consistent on the bench
     "block",
     [
         "position",
-        pytest.param("velocity", marks=NOT_YET),
+        "velocity",
         "attitude",
     ],
 )

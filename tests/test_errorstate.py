@@ -636,3 +636,65 @@ def test_compensation_undoes_the_estimated_sensor_errors_to_first_order(seed):
     bound = 2 * np.linalg.norm(Ea, 2) ** 2 * np.linalg.norm(fd)
     assert np.linalg.norm(out - (g_rest + fd)) <= bound
     np.testing.assert_allclose(out, f - Ea @ (f - g_rest), rtol=1e-12)
+
+
+def test_rest_offset_propagation_is_the_augmented_propagation():
+    # At a standstill the samples carry the A/D's rest offsets (consider.REST_OFF): d dv/dt
+    # += C e_a, d psi/dt -= C e_g. After consider_propagate, the pass is Phi_a P_a Phi_a^T
+    # of the augmented covariance with Phi_a = [[I, G], [0, I]], G their columns.
+    from ins.consider import REST_OFF
+
+    x, _, _, _, _ = _nominal(2)
+    rng = np.random.default_rng(4)
+    nc = es.N_CONSIDER
+    dt = 0.05
+    C = attitude.dcm_from_quat(x[6:10])
+    Pa = _spd(rng, 15 + nc) * 1e-4
+    G = np.zeros((15, nc))
+    for i in range(3):
+        G[3:6, REST_OFF + i] = C[:, i] * dt
+        G[6:9, REST_OFF + 3 + i] = -C[:, i] * dt
+    Phi_a = np.eye(15 + nc)
+    Phi_a[:15, 15:] = G
+    expected = Phi_a @ Pa @ Phi_a.T
+    P, pxc, Pcc = Pa[:15, :15].copy(), Pa[:15, 15:].copy(), Pa[15:, 15:].copy()
+    es._rest_offset_propagate(P, pxc, Pcc, C, dt, np.empty((6, nc)), np.empty((6, nc)))
+    assert np.allclose(P, expected[:15, :15], rtol=1e-10, atol=1e-16)
+    assert np.allclose(pxc, expected[:15, 15:], rtol=1e-10, atol=1e-16)
+    np.testing.assert_array_equal(Pcc, Pa[15:, 15:])
+
+
+def test_rest_offsets_act_only_while_the_car_stands():
+    # A level IMU, next to no noise and a tiny P. The log starts at the alignment's
+    # standstill, whose offsets the levelling took into the bias: leaving it (sample 4)
+    # adds their variance to the bias, as one change of it. At a later standstill (samples
+    # 10-19) fresh offsets of variance var act on the samples: the velocity variance grows
+    # by var (m dt)^2 after m steps, the attitude's by var_g (m dt)^2; once the car moves
+    # again (sample 20) they stop acting, and what they did stays.
+    noise = _quiet_noise()
+    x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+    g = float(earth.gravity(0.6, 10.0))
+    n, dt = 30, 0.05
+    t = np.arange(1, n + 1) * dt
+    var = np.array([1e-5, 2e-5, 3e-5, 1e-8, 2e-8, 3e-8])
+    out = []
+    for changes in ((4,), (4, 10, 20)):
+        change = np.zeros(n, bool)
+        change[list(changes)] = True
+        flt = es.ErrorStateFilter(x0, np.diag(np.full(15, 1e-14)), noise, t0=0.0, vertical="hold")
+        sched = es.Schedule(n, rest_change=change, rest_var=var)
+        run = flt.run(t, np.zeros((n, 3)), np.tile([0.0, 0.0, -g], (n, 1)), sched)
+        out.append((run.sigma**2, run.c_sigma**2))
+    (s_one, _), (s_stop, c_sig) = out
+    from ins.consider import REST_OFF
+
+    np.testing.assert_allclose(c_sig[REST_OFF : REST_OFF + 6], var)  # the stop's fresh ones
+    np.testing.assert_allclose(s_stop[:11], s_one[:11], rtol=1e-9, atol=1e-20)
+    m = np.arange(1, 11)[:, None]
+    dv = s_stop[11:21, 3:5] - s_one[11:21, 3:5]  # horizontal velocity (the vertical is held)
+    np.testing.assert_allclose(dv, var[:2] * (m * dt) ** 2, rtol=0.02)
+    dpsi = s_stop[11:21, 6:9] - s_one[11:21, 6:9]
+    np.testing.assert_allclose(dpsi, var[3:] * (m * dt) ** 2, rtol=0.02)
+    # moving again: no more growth from them
+    still = np.tile(dpsi[-1], (9, 1))
+    np.testing.assert_allclose(s_stop[21:, 6:9] - s_one[21:, 6:9], still, rtol=0.02)
