@@ -521,7 +521,9 @@ class Schedule:
     the offset an undithered A/D holds at rest changes, of variances ``rest_var`` (6,)
     (accelerometer then gyro, (m/s^2)^2 and (rad/s)^2;
     :meth:`ins.imu_model.ImuErrorModel.rest_offset_sigmas`; ins.errorstate, "Rest
-    offset"). Per-sample values:
+    offset"): each flag toggles the standstill state the filter keeps from one run to the
+    next, so a stream's schedules are slices of one log's (:meth:`slice`). Per-sample
+    values:
     ``vel_z`` (n, 3) m/s and ``vel_sigma`` (n, 3) (ZUPT: zeros and the ZUPT sigma),
     ``still_q_a`` (n, 3) the accelerometer white-noise density^2 ((m/s^2)^2/Hz) of the step
     that ends at sample k where it is > 0 (the samples' own at a standstill:
