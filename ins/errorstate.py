@@ -843,7 +843,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         compensate_rate(gyro[k], bias, c_hat, w)
         for i in range(3):
             f[i] = accel[k, i] - bias[i]
-        if rest_cols and 0.0 < lever_mem[13] < 1.5:  # at a standstill: less its offsets
+        # at a later standstill (lever_mem[13] is 1): the samples less its offsets, which
+        # act in the propagation below
+        offsets_act = rest_cols and 0.0 < lever_mem[13] < 1.5
+        if offsets_act:
             for i in range(3):
                 f[i] -= c_hat[REST_OFF + i]
                 w[i] -= c_hat[REST_OFF + 3 + i]
@@ -877,7 +880,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                     pxc[2, c] = pxc[5, c] = 0.0
             if consider:
                 consider_propagate(P, F, pxc, Pcc, C, w, fd, dt, _PATTERN, A_c)
-                if rest_cols and 0.0 < lever_mem[13] < 1.5:
+                if offsets_act:
                     _rest_offset_propagate(P, pxc, Pcc, C, dt, G_r, GP_r)
             if roll_tau > 0.0:
                 v_x = abs(_forward_speed(C, x))
@@ -885,19 +888,16 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 _gauss_markov_parameter(pxc, Pcc, c_hat, ODO_ROLL, dt / roll_tau, sig * sig)
         t_prev = t[k]
         if rest_change[k]:
-            if rest_cols:
-                if lever_mem[13] > 1.5:  # it leaves the alignment's standstill, whose
-                    # offsets the levelling put into the bias (and P0): as one change of it
-                    lever_mem[13] = 0.0
-                    for i in range(6):
-                        P[BA + i, BA + i] += rest_var[i]
-                elif lever_mem[13] > 0.0:  # the car starts: the offsets stop acting
+            if rest_cols and lever_mem[13] < 1.5:
+                if lever_mem[13] > 0.0:  # the car starts: the offsets stop acting
                     lever_mem[13] = 0.0
                 else:  # it stops: new offsets
                     lever_mem[13] = 1.0
                     for i in range(6):
                         _fresh_parameter(pxc, Pcc, c_hat, REST_OFF + i, rest_var[i])
-            else:
+            else:  # no offset parameters, or the car leaves the alignment's standstill,
+                # whose offsets the levelling put into the bias (and P0): a change of it
+                lever_mem[13] = 0.0
                 for i in range(6):
                     P[BA + i, BA + i] += rest_var[i]
         if vel_flag[k]:
