@@ -339,6 +339,20 @@ def test_lever_consider_columns_are_the_derivative_of_the_lever_term(rows):
     assert np.any(hc[:, 1:10])
 
 
+def _assert_augmented_propagation(Pa, phi, G, P, pxc, Pcc):
+    """``P``, ``pxc`` (and the unchanged ``Pcc``) are the blocks of ``Phi_a Pa Phi_a^T``.
+
+    ``Pa`` (15 + nc, 15 + nc) the augmented covariance before the step, ``Phi_a = [[phi,
+    G], [0, I]]`` (constant parameters).
+    """
+    nc = Pa.shape[0] - 15
+    Phi_a = np.block([[phi, G], [np.zeros((nc, 15)), np.eye(nc)]])
+    expected = Phi_a @ Pa @ Phi_a.T
+    assert np.allclose(P, expected[:15, :15], rtol=1e-10, atol=1e-16)
+    assert np.allclose(pxc, expected[:15, 15:], rtol=1e-10, atol=1e-16)
+    np.testing.assert_array_equal(Pcc, Pa[15:, 15:])
+
+
 def test_consider_propagation_is_the_augmented_propagation():
     x, bias, f_m, w_m, tau = _nominal(3)
     rng = np.random.default_rng(3)
@@ -360,13 +374,10 @@ def test_consider_propagation_is_the_augmented_propagation():
     for q, (i, j) in enumerate(pairs):
         G[6:9, 4 + q] = -C[:, i] * w[j] * dt
         G[3:6, 13 + q] = C[:, i] * fd[j] * dt
-    Phi_a = np.block([[phi, G], [np.zeros((nc, 15)), np.eye(nc)]])
-    expected = Phi_a @ Pa @ Phi_a.T
     P = phi @ Pa[:15, :15] @ phi.T  # what propagate_covariance leaves (no Qd here)
     pxc = Pa[:15, 15:].copy()
     es.consider_propagate(P, phi.copy(), pxc, Pcc, C, w, fd, dt, es._PATTERN, np.empty((15, nc)))
-    assert np.allclose(P, expected[:15, :15], rtol=1e-10, atol=1e-16)
-    assert np.allclose(pxc, expected[:15, 15:], rtol=1e-10, atol=1e-16)
+    _assert_augmented_propagation(Pa, phi, G, P, pxc, Pcc)
 
 
 def test_a_gyro_scale_factor_error_grows_the_heading_sigma_with_the_turned_angle():
@@ -654,14 +665,9 @@ def test_rest_offset_propagation_is_the_augmented_propagation():
     for i in range(3):
         G[3:6, REST_OFF + i] = C[:, i] * dt
         G[6:9, REST_OFF + 3 + i] = -C[:, i] * dt
-    Phi_a = np.eye(15 + nc)
-    Phi_a[:15, 15:] = G
-    expected = Phi_a @ Pa @ Phi_a.T
     P, pxc, Pcc = Pa[:15, :15].copy(), Pa[:15, 15:].copy(), Pa[15:, 15:].copy()
     es._rest_offset_propagate(P, pxc, Pcc, C, dt, np.empty((6, nc)), np.empty((6, nc)))
-    assert np.allclose(P, expected[:15, :15], rtol=1e-10, atol=1e-16)
-    assert np.allclose(pxc, expected[:15, 15:], rtol=1e-10, atol=1e-16)
-    np.testing.assert_array_equal(Pcc, Pa[15:, 15:])
+    _assert_augmented_propagation(Pa, np.eye(15), G, P, pxc, Pcc)
 
 
 def test_rest_offsets_act_only_while_the_car_stands():
