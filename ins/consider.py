@@ -67,10 +67,10 @@ Array = NDArray[np.float64]
 #: (i, j) = (0,1), (0,2), (1,0), (1,2), (2,0), (2,1); 10-12 and 13-18 the same for the
 #: accelerometer (acting on the specific force less the gravity it reads at rest); 19-22
 #: the aid-model parameters (module docstring); 23-25 the odometer's tick rounding and
-#: rolling radius (below); 26-28 the GNSS fixes' correlated error (below); 29-34 the A/D's
-#: rest offsets (below). The filter carries 26 columns, 29 with GNSS's, 35 with the offsets
-#: (a quantised model).
-N_CONSIDER = 35
+#: rolling radius (below); 26 the damped vertical channel's reference height (below); 27-29
+#: the GNSS fixes' correlated error (below); 30-35 the A/D's rest offsets (below). The
+#: filter carries 27 columns, 30 with GNSS's, 36 with the offsets (a quantised model).
+N_CONSIDER = 36
 #: consider indices of the NHC point's model: 19 its forward position error (m, the point
 #: at ``l + (c, 0, 0)``), 20 its slip coefficient error (s, ``v_y = (slip + c) w_z v_x``)
 NHC_POINT, NHC_SLIP = 19, 20
@@ -87,16 +87,23 @@ ODO_TICK, ODO_TICK_NEXT = 23, 24
 #: the odometer's rolling-radius error, m/s (``AidConfig.odo_roll_sigma``): the wheels' speed
 #: less the car's, a Gauss-Markov error (the tyres' radius changes with the load), estimated.
 ODO_ROLL = 25
-#: the GNSS fixes' correlated error, N, E, D m (26-28; ``GnssData.corr_sigma_m``): the slow
+#: the error of the damped vertical channel's reference height, m, down (26): the loop pulls
+#: the height to a reference (ins.strapdown, ``damped``), whose error - the surveyed start
+#: height's, where the reference is the start - the loop keeps. Taken as exact, the loop's
+#: ``F[2, 2] = -k1`` shrinks the height variance to nothing while the error stays
+#: (``static-60``, ``paper-matched``, 30 seeds: the height NEES 152 of 1). It enters as
+#: ``d dr_D/dt += k1 c``, ``d dv_D/dt += k2 c`` (ins.errorstate, "Vertical channel").
+VREF = 26
+#: the GNSS fixes' correlated error, N, E, D m (27-29; ``GnssData.corr_sigma_m``): the slow
 #: part of a receiver's error (multipath, atmosphere), a first-order Gauss-Markov error per
 #: axis, estimated. Without it a fix a second is taken as independent of the last, and the
 #: filter soon claims a position the fixes' common error does not allow.
-GNSS_ERR = 26
-#: an undithered A/D's rest offsets (29-31 accelerometer x, y, z, m/s^2; 32-34 gyro, rad/s):
+GNSS_ERR = 27
+#: an undithered A/D's rest offsets (30-32 accelerometer x, y, z, m/s^2; 33-35 gyro, rad/s):
 #: at a standstill a sample's error is its bias plus a constant of up to half a count, new
 #: at every stop and gone when the car moves (ins.errorstate, "Rest offset"): a fresh
 #: parameter at each stop, acting on the samples only while the car stands.
-REST_OFF = 29
+REST_OFF = 30
 _MIS_PAIRS = np.array([[0, 1], [0, 2], [1, 0], [1, 2], [2, 0], [2, 1]], dtype=np.int64)
 
 

@@ -30,7 +30,12 @@ terms; added here: the Earth-rate and transport-rate terms (Coriolis in ``F_vv``
 ``-[omega_in x]`` rotation of the misalignment, ``F_psir``, ``F_psiv``), the gravity
 gradient ``dg/dh`` (and ``dg/dlat``) in ``F_vr`` and the curvature terms of ``F_rr``.
 Vertical channel: ``damped`` adds ``-k1`` to ``F[2, 2]`` and ``-k2`` to ``F[5, 2]`` (the
-loop of :mod:`ins.strapdown`, assuming the true height is the reference height);
+loop of :mod:`ins.strapdown`), and the reference height's error ``c`` (down) as a consider
+parameter (:data:`ins.consider.VREF`): ``d dr_D/dt = dv_D - k1 (dr_D - c)``, ``d dv_D/dt =
+... - k2 (dr_D - c)`` on flat ground. By default the reference is the start's height, so
+``c`` is the start's height error, correlated with the state as ``P0``'s row says; without
+it the loop's damping took the height variance to nothing over a few time constants while
+the error kept the survey's (:func:`_reference_height_propagate`);
 ``hold`` pins the vertical position and velocity errors at small fixed variances
 (``hold_sigma``): the flat-ground assumption the held channel makes.
 
@@ -137,6 +142,7 @@ from ins.consider import (
     ODO_TICK_NEXT,
     ODO_TURN,
     REST_OFF,
+    VREF,
     consider_propagate,
     consider_variances,
     lever_consider_columns,
@@ -587,6 +593,35 @@ def _rest_offset_propagate(P, pxc, Pcc, C, dt, G, GP):
 
 
 @numba.njit(cache=True)
+def _reference_height_propagate(P, pxc, Pcc, g_r, g_v):
+    """Carry the damped channel's reference-height error (ins.consider.VREF) through a step.
+
+    The loop pulls the height to its reference, ``d dr_D/dt = dv_D - k1 (dr_D - c)``, ``d
+    dv_D/dt = ... - k2 (dr_D - c)``: the column ``g`` of ``c`` over the step has ``g_r = k1
+    dt`` in the down-position row and ``g_v = k2 dt`` in the down-velocity row. After the
+    other parameters' columns (their passes compose: no ``Phi`` between them), with ``a =
+    pxc[:, VREF]``: ``P += a g^T + g a^T + Pcc_vv g g^T``, then ``pxc += g Pcc[VREF, :]``.
+    """
+    n = P.shape[0]
+    nc = pxc.shape[1]
+    rd, vd = DR + 2, DV + 2
+    for i in range(n):
+        a = pxc[i, VREF]
+        P[i, rd] += a * g_r
+        P[rd, i] += a * g_r
+        P[i, vd] += a * g_v
+        P[vd, i] += a * g_v
+    pvv = Pcc[VREF, VREF]
+    P[rd, rd] += pvv * g_r * g_r
+    P[rd, vd] += pvv * g_r * g_v
+    P[vd, rd] += pvv * g_r * g_v
+    P[vd, vd] += pvv * g_v * g_v
+    for c in range(nc):
+        pxc[rd, c] += g_r * Pcc[VREF, c]
+        pxc[vd, c] += g_v * Pcc[VREF, c]
+
+
+@numba.njit(cache=True)
 def _half_step_noise(C, q_a, q_g, dt, H, cxv, R):
     """Set ``cxv`` (15, 1) and add to ``R`` (1, 1) the noise ``-H w / 2`` of a measurement.
 
@@ -882,6 +917,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 consider_propagate(P, F, pxc, Pcc, C, w, fd, dt, _PATTERN, A_c)
                 if offsets_act:
                     _rest_offset_propagate(P, pxc, Pcc, C, dt, G_r, GP_r)
+                if vertical == 1:
+                    _reference_height_propagate(P, pxc, Pcc, k1 * dt, k2 * dt)
             if roll_tau > 0.0:
                 v_x = abs(_forward_speed(C, x))
                 sig = odo_roll[0] + odo_roll[1] * v_x
@@ -1283,7 +1320,10 @@ class ErrorStateFilter:
     ``x0`` (10,) initial state (:func:`ins.strapdown.initial_state`) at stamp ``t0`` (for
     ``point`` samples: the first sample's stamp), ``P0`` (15, 15) (see
     :meth:`InitialSigmas.covariance`), ``bias0`` (6,) initial bias estimates subtracted from
-    the samples, ``noise`` from :meth:`FilterNoise.from_error_model`. ``hold_sigma`` (m,
+    the samples, ``noise`` from :meth:`FilterNoise.from_error_model`. ``h_ref`` (m, default
+    the start's height) is the reference of the ``damped`` and ``hold`` vertical channels;
+    the damped one's error (module docstring, "Vertical channel") is by default the start's
+    height error, or independent of 1-sigma ``h_ref_sigma`` (m; 0: exact). ``hold_sigma`` (m,
     m/s) is the assumed flatness of the ``hold`` vertical channel. Call :meth:`run` on
     consecutive blocks of samples; the state is kept between calls.
 
@@ -1309,6 +1349,7 @@ class ErrorStateFilter:
         kind: str = "interval_mean",
         vertical: str = "free",
         h_ref: float | None = None,
+        h_ref_sigma: float | None = None,
         vertical_tau_s: float = 10.0,
         hold_sigma: tuple[float, float] = (0.05, 0.05),
         estimate: ArrayLike = (),
@@ -1336,6 +1377,18 @@ class ErrorStateFilter:
         #: the consider loops run over every column, and without them the other runs keep
         #: 10-15 % more samples/s)
         self.pxc = np.zeros((N_STATES, GNSS_ERR))
+        #: the damped channel's reference-height error (ins.consider.VREF): by default the
+        #: reference is the start's estimate, so its error is the start's height error
+        #: (P0's, and correlated as it is); ``h_ref_sigma`` gives an independent one
+        self.h_ref_var = 0.0
+        if self.vertical == VERTICAL_MODES["damped"]:
+            if h_ref_sigma is None:
+                self.h_ref_var = float(self.P[DR + 2, DR + 2])
+                self.pxc[:, VREF] = self.P[:, DR + 2]
+            elif h_ref_sigma >= 0.0:
+                self.h_ref_var = float(h_ref_sigma) ** 2
+            else:
+                raise ValueError(f"h_ref_sigma = {h_ref_sigma}: expected >= 0 m or None")
         #: covariance of the consider parameters (set on the first :meth:`run`), the mask
         #: of those that are estimated (:data:`ESTIMABLE`) and their estimates
         self.Pcc: Array | None = None
@@ -1417,6 +1470,7 @@ class ErrorStateFilter:
             self.Pcc[NHC_SLIP, NHC_SLIP] = float(schedule.nhc_param_sigma[1]) ** 2
             self.Pcc[ODO_POINT, ODO_POINT] = float(schedule.odo_param_sigma[0]) ** 2
             self.Pcc[ODO_TURN, ODO_TURN] = float(schedule.odo_param_sigma[1]) ** 2
+            self.Pcc[VREF, VREF] = self.h_ref_var
         self.Pcc[0, 0] = float(schedule.odo_scale[0]) ** 2  # this block's odometer
         if float(schedule.odo_tick[0]) > 0.0:  # its tick rounding: the augmented state
             self.est[ODO_TICK] = self.est[ODO_TICK_NEXT] = 1.0

@@ -464,7 +464,7 @@ def test_the_gnss_error_carried_fix_to_fix_equals_one_carried_every_sample(drive
     scale = np.r_[np.full(2, 6.4e6), 1.0, np.ones(7)]
     assert np.allclose(many.x * scale, one.x * scale, rtol=0, atol=1e-6)
     assert np.allclose(many.sigma, one.sigma, rtol=1e-6, atol=1e-12)
-    g = slice(26, 29)
+    g = slice(es.GNSS_ERR, es.GNSS_ERR + 3)
     assert np.allclose(many.c_hat[g], one.c_hat[g], rtol=0, atol=1e-6)
     assert np.allclose(many.c_sigma[g], one.c_sigma[g], rtol=1e-6)
 
@@ -639,7 +639,7 @@ def test_a_gnss_error_first_scheduled_mid_stream_is_the_run_in_one():
         assert f.pxc.shape[1] == (es.GNSS_ERR + 3 if b > 150 else es.GNSS_ERR)
     assert np.array_equal(np.vstack([p.x for p in parts]), whole.x)
     assert np.array_equal(np.vstack([p.P for p in parts]), whole.P)
-    assert np.array_equal(parts[-1].c_hat, whole.c_hat) and whole.c_hat[26:].any()
+    assert np.array_equal(parts[-1].c_hat, whole.c_hat) and whole.c_hat[es.GNSS_ERR:].any()
     assert parts[0].c_hat.size == parts[0].c_sigma.size == es.N_CONSIDER
 
 

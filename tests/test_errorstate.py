@@ -704,3 +704,59 @@ def test_rest_offsets_act_only_while_the_car_stands():
     # moving again: no more growth from them
     still = np.tile(dpsi[-1], (9, 1))
     np.testing.assert_allclose(s_stop[21:, 6:9] - s_one[21:, 6:9], still, rtol=0.02)
+
+
+def test_reference_height_propagation_is_the_augmented_propagation():
+    # The damped loop pulls the height to its reference: d dr_D/dt = dv_D - k1 (dr_D - c),
+    # d dv_D/dt = ... - k2 (dr_D - c), with c the reference's error (consider.VREF). Its
+    # pass is Phi_a P_a Phi_a^T with Phi_a = [[I, G], [0, I]], G's column c: k1 dt in the
+    # down-position row, k2 dt in the down-velocity row.
+    from ins.consider import VREF
+
+    rng = np.random.default_rng(5)
+    nc = es.N_CONSIDER
+    dt, k1, k2 = 0.05, 0.14, 0.01
+    Pa = _spd(rng, 15 + nc) * 1e-4  # Pcc full: estimated parameters correlate
+    G = np.zeros((15, nc))
+    G[2, VREF], G[5, VREF] = k1 * dt, k2 * dt
+    P, pxc, Pcc = Pa[:15, :15].copy(), Pa[:15, 15:].copy(), Pa[15:, 15:].copy()
+    es._reference_height_propagate(P, pxc, Pcc, k1 * dt, k2 * dt)
+    _assert_augmented_propagation(Pa, np.eye(15), G, P, pxc, Pcc)
+
+
+@pytest.mark.parametrize("h_ref_sigma, expected", [(None, 1e-4), (0.0, 0.0), (0.02, 4e-4)])
+def test_a_damped_channel_ends_at_its_reference_error(h_ref_sigma, expected):
+    # A standing IMU without errors, the start height off by 1 cm (1 sigma). The damped
+    # loop pulls the height to its reference and, after ten time constants, holds it there:
+    # the height error is then the reference's. By default the reference is the start's
+    # height, so the error stays the start's (variance 1e-4 throughout, a fixed point of
+    # the loop: dr_D = c, dv_D = 0; the model taking the reference as exact had 1e-4 decay
+    # to nothing in this case); an exact reference takes it to zero; an independent
+    # one of 2 cm, to its 4e-4.
+    noise = _quiet_noise()
+    x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+    g = float(earth.gravity(0.6, 10.0))
+    n, dt = 3000, 0.05  # 150 s: the loop's 10 s time constant fifteen times over
+    t = np.arange(1, n + 1) * dt
+    P0 = np.diag(np.full(15, 1e-14))
+    P0[2, 2] = 1e-4
+    flt = es.ErrorStateFilter(
+        x0, P0, noise, t0=0.0, vertical="damped", h_ref_sigma=h_ref_sigma
+    )
+    out = flt.run(t, np.zeros((n, 3)), np.tile([0.0, 0.0, -g], (n, 1)), es.Schedule(n))
+    var_h = out.sigma[:, 2] ** 2
+    assert abs(var_h[-1] - expected) <= 1e-3 * max(expected, 1e-4)
+    if h_ref_sigma is None:  # the fixed point: the height's variance never moves
+        np.testing.assert_allclose(var_h, 1e-4, rtol=1e-3)  # the quiet noise's growth
+        assert np.all(out.sigma[:, 5] < 1e-4)  # (the old model: 4.6e-4 m/s at its peak)
+    else:  # the loop's transient: the start error is damped, the reference's taken up
+        assert var_h.min() < min(expected, 1e-4) or expected == 0.0
+
+
+def test_a_negative_reference_height_sigma_is_refused():
+    noise = _quiet_noise()
+    x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="h_ref_sigma = -1"):
+        es.ErrorStateFilter(
+            x0, np.eye(15) * 1e-6, noise, t0=0.0, vertical="damped", h_ref_sigma=-1.0
+        )
