@@ -36,6 +36,7 @@ from scipy.stats import chi2, norm
 from ins import earth
 from ins import errorstate as es
 from ins.atomic import atomic_write
+from ins.attitude import euler_from_quat
 from ins.consider import GNSS_ERR
 from ins.detect import StandstillDetector, runs
 from ins.imu_model import ImuErrorModel
@@ -846,8 +847,6 @@ def run_nav(
         g=float(earth.gravity(x0[0], x0[2])),
         filled=filled,
     )
-    from ins.attitude import euler_from_quat
-
     P0 = (
         sigmas.covariance(float(euler_from_quat(x0[6:10])[2]))
         if P0 is None
@@ -1032,7 +1031,9 @@ def run(
         sigmas=sig, model=error_model, aids=options.aids, vertical=options.vertical,
         h_ref=init.alt, odometer=aux.get("odometer"), gnss=aux.get("gnss"),
         mark=aux.get("mark"), config=config,
-        P0=sig.covariance(yaw, levelled=alignment is not None),
+        P0=sig.covariance(
+            yaw, levelled=alignment is not None, roll_pitch=tuple(euler_from_quat(q0)[:2])
+        ),
         record_cov=bool(aux.get("record_cov", False)), filled=filled,
     )  # fmt: skip
 

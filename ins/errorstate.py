@@ -130,7 +130,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ins import earth
+from ins import attitude, earth
 from ins.consider import (
     GNSS_ERR,
     N_CONSIDER,
@@ -1247,14 +1247,30 @@ class InitialSigmas:
             np.hypot(model.gyro_bias_turn_on_rad_s, model.gyro_bias_drift_rad_s),
         )  # fmt: skip
 
-    def covariance(self, yaw: float, levelled: bool = False, g: float = earth.G0) -> Array:
+    def covariance(
+        self,
+        yaw: float,
+        levelled: bool = False,
+        g: float = earth.G0,
+        roll_pitch: tuple[float, float] = (0.0, 0.0),
+    ) -> Array:
         """P0 (15, 15); roll/pitch sigmas are turned into north/east tilt by ``yaw``.
 
         ``levelled``: the attitude came from levelling on the same accelerometers, so the
         tilt absorbed the horizontal accelerometer bias and ``g psi_E = -(C db_a)_N``,
-        ``g psi_N = (C db_a)_E`` hold at the start (for a level IMU). The tilt is then that
-        bias term plus an independent part whose variance is the given tilt variance less
-        the bias share (floor 1e-10 rad^2).
+        ``g psi_N = (C db_a)_E`` hold at the start, with ``C`` the estimated attitude
+        (``roll_pitch``, rad, and ``yaw``). The tilt is then that bias term plus an
+        independent part whose variance is the given tilt variance less the bias share
+        (floor 1e-10 rad^2). The accelerometer-bias sigmas are then those of the bias along
+        the level axes of the estimated attitude (forward, right, down): a static
+        calibration measures the bias along the estimated vertical (``ins.aids.
+        initial_sigmas``), so what it leaves is ``(C db_a)_D``'s, not the body z axis's.
+        On a tilted IMU the body z bias also carries the horizontal biases times the tilt
+        (8 mrad of estimated roll times 57 mm/s^2: 0.5 mm/s^2, against a calibrated 0.8),
+        and a filter told the body z bias instead reads the vertical ZUPTs as information
+        on the horizontal biases, and through the levelling on the tilt, that the
+        calibration has already used (measured: ``static-60``, ``paper-matched``, 30 seeds,
+        the roll's ``e^2 / sigma^2`` 1.91 of 1).
         """
         v = [
             np.broadcast_to(np.asarray(a, float), (3,))
@@ -1273,11 +1289,16 @@ class InitialSigmas:
         Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         P[PSI : PSI + 3, PSI : PSI + 3] = Rz @ P[PSI : PSI + 3, PSI : PSI + 3] @ Rz.T
         if levelled:
-            # psi_NE = L db_a + e with L = [[0, 1/g, 0], [-1/g, 0, 0]] Rz (level IMU, C = Rz).
+            # The bias sigmas along the level axes of the estimated attitude: db_a = T^T d
+            # with T = C_nb less its yaw (body to level-heading) and d ~ diag(sigmas^2).
+            C = attitude.dcm_from_euler(float(roll_pitch[0]), float(roll_pitch[1]), yaw)
+            T = Rz.T @ C
+            Pb = T.T @ P[BA : BA + 3, BA : BA + 3] @ T
+            P[BA : BA + 3, BA : BA + 3] = Pb
+            # psi_NE = L db_a + e with L = [[0, 1/g, 0], [-1/g, 0, 0]] C.
             L = np.zeros((3, 3))
-            L[0, :] = Rz[1, :] / g
-            L[1, :] = -Rz[0, :] / g
-            Pb = P[BA : BA + 3, BA : BA + 3]
+            L[0, :] = C[1, :] / g
+            L[1, :] = -C[0, :] / g
             share = L @ Pb @ L.T
             tilt = P[PSI : PSI + 3, PSI : PSI + 3].copy()
             indep = np.diag(np.maximum(np.diag(tilt) - np.diag(share), 1e-10))

@@ -1131,6 +1131,51 @@ def test_levelled_initial_covariance_ties_tilt_to_the_accelerometer_bias():
     assert np.sqrt(P[14, 14]) < MODEL.gyro_bias_drift_rad_s[2]  # calibrated gyro bias
 
 
+@pytest.mark.parametrize("roll, pitch", [(0.0, 0.0), (0.05, -0.03)])
+def test_levelled_initial_covariance_is_that_of_levelling_and_calibrating(roll, pitch):
+    """A Monte Carlo of the static start itself is the oracle for P0's tilt and bias blocks.
+
+    Draws of the accelerometer bias; the window's mean specific force gives roll and pitch
+    (``ins.align.level``); the calibration takes the rest of the mean, less gravity as that
+    attitude projects it, as the bias (``ins.calibrate.calibrate_static``: along the
+    estimated vertical). The tilt error and the bias left over are linear in the draw, and
+    their sample covariance must be ``InitialSigmas.covariance(levelled=True)``'s at the
+    estimated attitude. On a tilted IMU (3 and 1.7 deg) the bias left along the body z
+    axis is the horizontal biases times the tilt, which a covariance built for a level IMU
+    (the calibrated z sigma on the body z axis) does not hold.
+    """
+    from ins.align import level
+
+    rng = np.random.default_rng(20261224)
+    # sb small enough that the levelling's second order (sb^2 / g on the body z bias left)
+    # stays below the 1 % floor of the comparison; the tilt's first order (0.05 sb) above it
+    g, yaw, sb, n = earth.G0, 0.7, 0.01, 20000
+    C_true = attitude.dcm_from_euler(roll, pitch, yaw)
+    f_true = C_true.T @ np.array([0.0, 0.0, -g])
+    psi, left = np.empty((n, 3)), np.empty((n, 3))
+    for k, b in enumerate(sb * rng.standard_normal((n, 3))):
+        r, p = level(f_true + b)
+        C = attitude.dcm_from_euler(r, p, yaw)
+        left[k] = b - (f_true + b - C.T @ np.array([0.0, 0.0, -g]))  # bias less calibration
+        E = np.eye(3) - C @ C_true.T  # C = (I - [psi x]) C_true
+        psi[k] = [E[2, 1], E[0, 2], E[1, 0]]
+    x = np.hstack([psi[:, :2], left])
+    sample = x.T @ x / n
+    # the calibrated vertical sigma of a noise-free window: 0 (floored here, as by
+    # initial_sigmas' 1 % of the drift)
+    sig = es.InitialSigmas(0.01, 0.01, (sb / g, sb / g, 0.01), (sb, sb, 1e-6), 1e-3)
+    P = sig.covariance(yaw, levelled=True, g=g, roll_pitch=(roll, pitch))
+    idx = [6, 7, 9, 10, 11]
+    model = P[np.ix_(idx, idx)]
+    # Monte Carlo error of a covariance over 20000 draws: 1.4 %; each variable's scale
+    # floored at 1 % of its size (the tilt's 1e-10 rad^2 floor, the second order)
+    d = np.diag(sample) + (0.01 * sb * np.array([1 / g, 1 / g, 1, 1, 1])) ** 2
+    assert np.max(np.abs(model - sample) / np.sqrt(np.outer(d, d))) < 0.05
+    if roll or pitch:  # the body z bias left is the tilt's share of the horizontal ones
+        assert np.sqrt(sample[4, 4]) > 0.02 * sb
+        assert model[4, 4] == pytest.approx(sample[4, 4], rel=0.05)
+
+
 def test_drift_since_the_window_mean_matches_gauss_markov_paths():
     """The bias a static window measures is its mean; navigation starts at the window's end.
 
