@@ -1343,8 +1343,9 @@ class ErrorStateFilter:
     :meth:`InitialSigmas.covariance`), ``bias0`` (6,) initial bias estimates subtracted from
     the samples, ``noise`` from :meth:`FilterNoise.from_error_model`. ``h_ref`` (m, default
     the start's height) is the reference of the ``damped`` and ``hold`` vertical channels;
-    the damped one's error (module docstring, "Vertical channel") is by default the start's
-    height error, or independent of 1-sigma ``h_ref_sigma`` (m; 0: exact). ``hold_sigma`` (m,
+    the damped one's error (module docstring, "Vertical channel") is independent of 1-sigma
+    ``h_ref_sigma`` (m; 0: exact) where given, else the start's height error for a
+    reference at the start's height, else none. ``hold_sigma`` (m,
     m/s) is the assumed flatness of the ``hold`` vertical channel. Call :meth:`run` on
     consecutive blocks of samples; the state is kept between calls.
 
@@ -1398,14 +1399,17 @@ class ErrorStateFilter:
         #: the consider loops run over every column, and without them the other runs keep
         #: 10-15 % more samples/s)
         self.pxc = np.zeros((N_STATES, GNSS_ERR))
-        #: the damped channel's reference-height error (ins.consider.VREF): by default the
-        #: reference is the start's estimate, so its error is the start's height error
-        #: (P0's, and correlated as it is); ``h_ref_sigma`` gives an independent one
+        #: the damped channel's reference-height error (ins.consider.VREF): a reference at
+        #: the start's height has the start's height error (P0's, and correlated as it is);
+        #: ``h_ref_sigma`` gives an independent one, and another reference without it is
+        #: taken as exact
         self.h_ref_var = 0.0
         if self.vertical == VERTICAL_MODES["damped"]:
-            if h_ref_sigma is None:
+            if h_ref_sigma is None and self.h_ref == self.x[2]:
                 self.h_ref_var = float(self.P[DR + 2, DR + 2])
                 self.pxc[:, VREF] = self.P[:, DR + 2]
+            elif h_ref_sigma is None:
+                pass
             elif h_ref_sigma >= 0.0:
                 self.h_ref_var = float(h_ref_sigma) ** 2
             else:

@@ -724,15 +724,18 @@ def test_reference_height_propagation_is_the_augmented_propagation():
     _assert_augmented_propagation(Pa, np.eye(15), G, P, pxc, Pcc)
 
 
-@pytest.mark.parametrize("h_ref_sigma, expected", [(None, 1e-4), (0.0, 0.0), (0.02, 4e-4)])
-def test_a_damped_channel_ends_at_its_reference_error(h_ref_sigma, expected):
+@pytest.mark.parametrize(
+    "h_ref, h_ref_sigma, expected",
+    [(None, None, 1e-4), (None, 0.0, 0.0), (None, 0.02, 4e-4), (10.5, None, 0.0)],
+)
+def test_a_damped_channel_ends_at_its_reference_error(h_ref, h_ref_sigma, expected):
     # A standing IMU without errors, the start height off by 1 cm (1 sigma). The damped
     # loop pulls the height to its reference and, after ten time constants, holds it there:
     # the height error is then the reference's. By default the reference is the start's
     # height, so the error stays the start's (variance 1e-4 throughout, a fixed point of
     # the loop: dr_D = c, dv_D = 0; the model taking the reference as exact had 1e-4 decay
     # to nothing in this case); an exact reference takes it to zero; an independent
-    # one of 2 cm, to its 4e-4.
+    # one of 2 cm, to its 4e-4; a reference elsewhere, given without a sigma, is exact.
     noise = _quiet_noise()
     x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
     g = float(earth.gravity(0.6, 10.0))
@@ -741,12 +744,12 @@ def test_a_damped_channel_ends_at_its_reference_error(h_ref_sigma, expected):
     P0 = np.diag(np.full(15, 1e-14))
     P0[2, 2] = 1e-4
     flt = es.ErrorStateFilter(
-        x0, P0, noise, t0=0.0, vertical="damped", h_ref_sigma=h_ref_sigma
+        x0, P0, noise, t0=0.0, vertical="damped", h_ref=h_ref, h_ref_sigma=h_ref_sigma
     )
     out = flt.run(t, np.zeros((n, 3)), np.tile([0.0, 0.0, -g], (n, 1)), es.Schedule(n))
     var_h = out.sigma[:, 2] ** 2
     assert abs(var_h[-1] - expected) <= 1e-3 * max(expected, 1e-4)
-    if h_ref_sigma is None:  # the fixed point: the height's variance never moves
+    if expected == 1e-4:  # the fixed point: the height's variance never moves
         np.testing.assert_allclose(var_h, 1e-4, rtol=1e-3)  # the quiet noise's growth
         assert np.all(out.sigma[:, 5] < 1e-4)  # (the old model: 4.6e-4 m/s at its peak)
     else:  # the loop's transient: the start error is damped, the reference's taken up
