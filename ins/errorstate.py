@@ -593,6 +593,15 @@ def _rest_offset_propagate(P, pxc, Pcc, C, dt, G, GP):
 
 
 @numba.njit(cache=True)
+def _column_propagate(Phi, pxc, c, pattern, col):
+    """``pxc[:, c] <- Phi pxc[:, c]`` (sparse ``Phi``: ins.kalman.sparse_left_mul); ``col``
+    (15, 1) scratch. For a step whose only consider parameter with a variance is ``c``."""
+    sparse_left_mul(Phi, pxc[:, c : c + 1], pattern, col)
+    for i in range(pxc.shape[0]):
+        pxc[i, c] = col[i, 0]
+
+
+@numba.njit(cache=True)
 def _reference_height_propagate(P, pxc, Pcc, g_r, g_v):
     """Carry the damped channel's reference-height error (ins.consider.VREF) through a step.
 
@@ -786,8 +795,12 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     roll_tau = odo_roll[2]
     consider = tick_var > 0.0 or roll_tau > 0.0
     for c in range(Pcc.shape[0]):
-        if Pcc[c, c] > 0.0:
+        if Pcc[c, c] > 0.0 and c != VREF:
             consider = True
+    # the damped channel's reference height (ins.consider.VREF): alone, its one column is
+    # propagated without the whole block (bench_speed's log: 341 k samples/s, not 141 k)
+    vref = vertical == 1 and Pcc[VREF, VREF] > 0.0
+    vref_col = np.empty((N_STATES, 1))
     keep_all = np.ones(N_STATES)  # gain mask of schmidt_update: every state estimated
     # At a standstill nothing observes the heading: a ZUPT or ZARU gain on the yaw only
     # feeds on correlations that unmodelled errors built up; zeroed (a Schmidt update).
@@ -919,6 +932,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                     _rest_offset_propagate(P, pxc, Pcc, C, dt, G_r, GP_r)
                 if vertical == 1:
                     _reference_height_propagate(P, pxc, Pcc, k1 * dt, k2 * dt)
+            elif vref:
+                _column_propagate(F, pxc, VREF, _PATTERN, vref_col)
+                _reference_height_propagate(P, pxc, Pcc, k1 * dt, k2 * dt)
             if roll_tau > 0.0:
                 v_x = abs(_forward_speed(C, x))
                 sig = odo_roll[0] + odo_roll[1] * v_x

@@ -763,3 +763,27 @@ def test_a_negative_reference_height_sigma_is_refused():
         es.ErrorStateFilter(
             x0, np.eye(15) * 1e-6, noise, t0=0.0, vertical="damped", h_ref_sigma=-1.0
         )
+
+
+def test_the_reference_height_alone_propagates_as_the_whole_consider_block():
+    # Without other consider parameters the filter carries the reference height's column
+    # alone (errorstate.filter_loop, vref); with a negligible gyro scale factor it takes
+    # the whole block's path. A turning, accelerating log: the two must agree.
+    import dataclasses
+
+    noise = _quiet_noise(accel_density=1e-3)
+    x0 = sd.initial_state(0.6, 0.2, 10.0, [1.0, 0.5, 0.0], [1.0, 0.0, 0.0, 0.0])
+    g = float(earth.gravity(0.6, 10.0))
+    n, dt = 400, 0.05
+    t = np.arange(1, n + 1) * dt
+    gyro = np.tile([0.01, -0.02, 0.2], (n, 1))
+    accel = np.tile([0.3, 0.1, -g], (n, 1))
+    P0 = np.diag(np.r_[np.full(6, 1e-2), np.full(3, 1e-4), np.full(3, 1e-4), np.full(3, 1e-6)])
+    s = es.Schedule(n, vel_flag=(np.arange(n) % 40 == 39), vel_sigma=np.full((n, 3), 0.05))
+    out = []
+    for nz in (noise, dataclasses.replace(noise, sf_g=np.full(3, 1e-30))):
+        flt = es.ErrorStateFilter(x0, P0, nz, t0=0.0, vertical="damped")
+        out.append(flt.run(t, gyro, accel, s, record_cov=True))
+    np.testing.assert_allclose(out[0].P, out[1].P, rtol=1e-9, atol=1e-18)
+    np.testing.assert_array_equal(out[0].x, out[1].x)
+    assert out[0].sigma[-1, 2] > 0.5 * np.sqrt(P0[2, 2])  # the reference's error is held
