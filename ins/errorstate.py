@@ -594,8 +594,10 @@ def _rest_offset_propagate(P, pxc, Pcc, C, dt, G, GP):
 
 @numba.njit(cache=True)
 def _column_propagate(Phi, pxc, c, pattern, col):
-    """``pxc[:, c] <- Phi pxc[:, c]`` (sparse ``Phi``: ins.kalman.sparse_left_mul); ``col``
-    (15, 1) scratch. For a step whose only consider parameter with a variance is ``c``."""
+    """``pxc[:, c] <- Phi pxc[:, c]``, for a step whose only consider parameter is ``c``.
+
+    ``Phi`` sparse (:func:`ins.kalman.sparse_left_mul`), ``col`` (15, 1) scratch.
+    """
     sparse_left_mul(Phi, pxc[:, c : c + 1], pattern, col)
     for i in range(pxc.shape[0]):
         pxc[i, c] = col[i, 0]
