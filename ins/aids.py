@@ -1024,16 +1024,14 @@ def run(
     )
     config = aux.get("aid_config", AidConfig())
     x0 = np.r_[init.lat, init.lon, init.alt, np.asarray(init.v_n, float), np.asarray(q0, float)]
-    yaw = float(np.arctan2(2 * (q0[0] * q0[3] + q0[1] * q0[2]), 1 - 2 * (q0[2] ** 2 + q0[3] ** 2)))
+    roll, pitch, yaw = (float(a) for a in euler_from_quat(q0))
     names = parse_aids(options.aids)
     res = run_nav(
         t, gyro, accel, kind=kind, t0=t0 if kind == "interval_mean" else None, x0=x0,
         sigmas=sig, model=error_model, aids=options.aids, vertical=options.vertical,
         h_ref=init.alt, odometer=aux.get("odometer"), gnss=aux.get("gnss"),
         mark=aux.get("mark"), config=config,
-        P0=sig.covariance(
-            yaw, levelled=alignment is not None, roll_pitch=tuple(euler_from_quat(q0)[:2])
-        ),
+        P0=sig.covariance(yaw, levelled=alignment is not None, roll_pitch=(roll, pitch)),
         record_cov=bool(aux.get("record_cov", False)), filled=filled,
     )  # fmt: skip
 

@@ -547,49 +547,67 @@ def _fresh_parameter(pxc, Pcc, c_hat, c, var):
     Pcc[c, c] = var
 
 
-@numba.njit(cache=True)
-def _rest_offset_propagate(P, pxc, Pcc, C, dt, G, GP):
-    """Carry the rest offsets (ins.consider.REST_OFF) through a standstill step.
+#: rows and columns of the rest offsets' pass (:func:`_rest_offset_propagate`): dv, psi;
+#: the accelerometer's, the gyro's offsets
+_REST_ROWS = np.array([DV, DV + 1, DV + 2, PSI, PSI + 1, PSI + 2], dtype=np.int64)
+_REST_COLS = np.arange(REST_OFF, REST_OFF + 6, dtype=np.int64)
+#: of the reference height's (:func:`_reference_height_propagate`): dr_D, dv_D; VREF
+_VREF_ROWS = np.array([DR + 2, DV + 2], dtype=np.int64)
+_VREF_COLS = np.array([VREF], dtype=np.int64)
 
-    The samples' error there is bias plus offset: ``d dv/dt += C e_a``, ``d psi/dt -= C
-    e_g``, ``G`` (6, nc) their columns over the step (dv rows, then psi rows). After
-    :func:`ins.consider.consider_propagate`, whose ``Phi pxc`` the offsets' columns still
-    hold (no other parameter is correlated with a fresh offset): ``P += A G^T + G A^T + G
-    Pcc G^T`` with ``A = pxc`` in those columns, then ``pxc += G Pcc``.
+
+@numba.njit(cache=True)
+def _parameter_pass(P, pxc, Pcc, rows, cols, Gb, GP):
+    """Add parameters' columns to one step: ``Gb`` (k, m), rows ``rows`` (k,) of the state.
+
+    ``G = d x / d c`` over the step is zero but for ``G[rows, cols] = Gb``. Run after
+    :func:`ins.consider.consider_propagate` (the passes compose: no ``Phi`` between them),
+    this is the augmented step ``[[I, G], [0, I]]``: ``P += A G^T + G A^T + G Pcc G^T``
+    with ``A = pxc``, then ``pxc += G Pcc``. ``GP`` (k, nc) scratch.
     """
     n = P.shape[0]
     nc = pxc.shape[1]
-    G[:, :] = 0.0
-    for r in range(3):
-        for i in range(3):
-            G[r, REST_OFF + i] = C[r, i] * dt
-            G[3 + r, REST_OFF + 3 + i] = -C[r, i] * dt
-    for r in range(6):
+    k, m = rows.size, cols.size
+    for r in range(k):  # GP = G Pcc
         for c in range(nc):
             s = 0.0
-            for e in range(REST_OFF, REST_OFF + 6):
-                s += G[r, e] * Pcc[e, c]
+            for e in range(m):
+                s += Gb[r, e] * Pcc[cols[e], c]
             GP[r, c] = s
-    for r in range(6):
-        row = DV + r if r < 3 else PSI + r - 3
+    for r in range(k):
+        row = rows[r]
         for i in range(n):
             s = 0.0
-            for c in range(REST_OFF, REST_OFF + 6):
-                s += pxc[i, c] * G[r, c]
+            for e in range(m):
+                s += pxc[i, cols[e]] * Gb[r, e]
             P[i, row] += s
             P[row, i] += s
-    for r in range(6):
-        row = DV + r if r < 3 else PSI + r - 3
-        for q in range(6):
-            rq = DV + q if q < 3 else PSI + q - 3
+    for r in range(k):
+        for q in range(k):
             s = 0.0
-            for c in range(REST_OFF, REST_OFF + 6):
-                s += GP[r, c] * G[q, c]
-            P[row, rq] += s
-    for r in range(6):
-        row = DV + r if r < 3 else PSI + r - 3
+            for e in range(m):
+                s += GP[r, cols[e]] * Gb[q, e]
+            P[rows[r], rows[q]] += s
+    for r in range(k):
         for c in range(nc):
-            pxc[row, c] += GP[r, c]
+            pxc[rows[r], c] += GP[r, c]
+
+
+@numba.njit(cache=True)
+def _rest_offset_propagate(P, pxc, Pcc, C, dt, Gb, GP):
+    """Carry the rest offsets (ins.consider.REST_OFF) through a standstill step.
+
+    The samples' error there is bias plus offset: ``d dv/dt += C e_a``, ``d psi/dt -= C
+    e_g``; ``Gb`` (6, 6) their columns over the step (dv rows, then psi rows), ``GP``
+    (6, nc) scratch (:func:`_parameter_pass`: no other parameter is correlated with a
+    fresh offset, so the offsets' columns of ``pxc`` still hold ``Phi pxc``).
+    """
+    Gb[:, :] = 0.0
+    for r in range(3):
+        for i in range(3):
+            Gb[r, i] = C[r, i] * dt
+            Gb[3 + r, 3 + i] = -C[r, i] * dt
+    _parameter_pass(P, pxc, Pcc, _REST_ROWS, _REST_COLS, Gb, GP)
 
 
 @numba.njit(cache=True)
@@ -604,32 +622,17 @@ def _column_propagate(Phi, pxc, c, pattern, col):
 
 
 @numba.njit(cache=True)
-def _reference_height_propagate(P, pxc, Pcc, g_r, g_v):
+def _reference_height_propagate(P, pxc, Pcc, g_r, g_v, Gb, GP):
     """Carry the damped channel's reference-height error (ins.consider.VREF) through a step.
 
     The loop pulls the height to its reference, ``d dr_D/dt = dv_D - k1 (dr_D - c)``, ``d
-    dv_D/dt = ... - k2 (dr_D - c)``: the column ``g`` of ``c`` over the step has ``g_r = k1
-    dt`` in the down-position row and ``g_v = k2 dt`` in the down-velocity row. After the
-    other parameters' columns (their passes compose: no ``Phi`` between them), with ``a =
-    pxc[:, VREF]``: ``P += a g^T + g a^T + Pcc_vv g g^T``, then ``pxc += g Pcc[VREF, :]``.
+    dv_D/dt = ... - k2 (dr_D - c)``: the column of ``c`` over the step has ``g_r = k1 dt``
+    in the down-position row and ``g_v = k2 dt`` in the down-velocity row
+    (:func:`_parameter_pass`; ``Gb`` (2, 1) and ``GP`` (2, nc) scratch).
     """
-    n = P.shape[0]
-    nc = pxc.shape[1]
-    rd, vd = DR + 2, DV + 2
-    for i in range(n):
-        a = pxc[i, VREF]
-        P[i, rd] += a * g_r
-        P[rd, i] += a * g_r
-        P[i, vd] += a * g_v
-        P[vd, i] += a * g_v
-    pvv = Pcc[VREF, VREF]
-    P[rd, rd] += pvv * g_r * g_r
-    P[rd, vd] += pvv * g_r * g_v
-    P[vd, rd] += pvv * g_r * g_v
-    P[vd, vd] += pvv * g_v * g_v
-    for c in range(nc):
-        pxc[rd, c] += g_r * Pcc[VREF, c]
-        pxc[vd, c] += g_v * Pcc[VREF, c]
+    Gb[0, 0] = g_r
+    Gb[1, 0] = g_v
+    _parameter_pass(P, pxc, Pcc, _VREF_ROWS, _VREF_COLS, Gb, GP)
 
 
 @numba.njit(cache=True)
@@ -832,8 +835,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
         consider = True
         for i in range(3):
             hc_zaru[i, REST_OFF + 3 + i] = -1.0  # a ZARU reads the gyro's rest offset
-    G_r = np.zeros((6, nc))
+    G_r = np.zeros((6, 6))
     GP_r = np.zeros((6, nc))
+    G_v = np.zeros((2, 1))
+    GP_v = np.zeros((2, nc))
     gnss_tau = gnss_corr[3]  # the fixes' correlated error (ins.consider.GNSS_ERR), 0: none
     if gnss_tau > 0.0:  # a fix reads it whole: z = ... + e
         for i in range(3):
@@ -932,11 +937,10 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 consider_propagate(P, F, pxc, Pcc, C, w, fd, dt, _PATTERN, A_c)
                 if offsets_act:
                     _rest_offset_propagate(P, pxc, Pcc, C, dt, G_r, GP_r)
-                if vertical == 1:
-                    _reference_height_propagate(P, pxc, Pcc, k1 * dt, k2 * dt)
             elif vref:
                 _column_propagate(F, pxc, VREF, _PATTERN, vref_col)
-                _reference_height_propagate(P, pxc, Pcc, k1 * dt, k2 * dt)
+            if vref:
+                _reference_height_propagate(P, pxc, Pcc, k1 * dt, k2 * dt, G_v, GP_v)
             if roll_tau > 0.0:
                 v_x = abs(_forward_speed(C, x))
                 sig = odo_roll[0] + odo_roll[1] * v_x
@@ -1421,17 +1425,15 @@ class ErrorStateFilter:
         #: the start's height has the start's height error (P0's, and correlated as it is);
         #: ``h_ref_sigma`` gives an independent one, and another reference without it is
         #: taken as exact
+        if h_ref_sigma is not None and not h_ref_sigma >= 0.0:
+            raise ValueError(f"h_ref_sigma = {h_ref_sigma}: expected >= 0 m or None")
         self.h_ref_var = 0.0
         if self.vertical == VERTICAL_MODES["damped"]:
-            if h_ref_sigma is None and self.h_ref == self.x[2]:
+            if h_ref_sigma is not None:
+                self.h_ref_var = float(h_ref_sigma) ** 2
+            elif self.h_ref == self.x[2]:
                 self.h_ref_var = float(self.P[DR + 2, DR + 2])
                 self.pxc[:, VREF] = self.P[:, DR + 2]
-            elif h_ref_sigma is None:
-                pass
-            elif h_ref_sigma >= 0.0:
-                self.h_ref_var = float(h_ref_sigma) ** 2
-            else:
-                raise ValueError(f"h_ref_sigma = {h_ref_sigma}: expected >= 0 m or None")
         #: covariance of the consider parameters (set on the first :meth:`run`), the mask
         #: of those that are estimated (:data:`ESTIMABLE`) and their estimates
         self.Pcc: Array | None = None

@@ -666,7 +666,7 @@ def test_rest_offset_propagation_is_the_augmented_propagation():
         G[3:6, REST_OFF + i] = C[:, i] * dt
         G[6:9, REST_OFF + 3 + i] = -C[:, i] * dt
     P, pxc, Pcc = Pa[:15, :15].copy(), Pa[:15, 15:].copy(), Pa[15:, 15:].copy()
-    es._rest_offset_propagate(P, pxc, Pcc, C, dt, np.empty((6, nc)), np.empty((6, nc)))
+    es._rest_offset_propagate(P, pxc, Pcc, C, dt, np.empty((6, 6)), np.empty((6, nc)))
     _assert_augmented_propagation(Pa, np.eye(15), G, P, pxc, Pcc)
 
 
@@ -720,7 +720,9 @@ def test_reference_height_propagation_is_the_augmented_propagation():
     G = np.zeros((15, nc))
     G[2, VREF], G[5, VREF] = k1 * dt, k2 * dt
     P, pxc, Pcc = Pa[:15, :15].copy(), Pa[:15, 15:].copy(), Pa[15:, 15:].copy()
-    es._reference_height_propagate(P, pxc, Pcc, k1 * dt, k2 * dt)
+    es._reference_height_propagate(
+        P, pxc, Pcc, k1 * dt, k2 * dt, np.empty((2, 1)), np.empty((2, nc))
+    )
     _assert_augmented_propagation(Pa, np.eye(15), G, P, pxc, Pcc)
 
 
