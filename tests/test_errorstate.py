@@ -391,8 +391,7 @@ def test_a_gyro_scale_factor_error_grows_the_heading_sigma_with_the_turned_angle
         gyro_scale_factor_ppm=(0.0, 0.0, 1e4),
     )  # fmt: skip
     noise = es.FilterNoise.from_error_model(model, floor=(1e-9, 1e-9))
-    x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
-    g = float(earth.gravity(0.6, 10.0))
+    x0, g = _level_start()
     n, dt, rate = 1200, 0.05, 0.3
     t = np.arange(1, n + 1) * dt
     gyro = np.tile([0.0, 0.0, rate], (n, 1))
@@ -401,6 +400,12 @@ def test_a_gyro_scale_factor_error_grows_the_heading_sigma_with_the_turned_angle
     out = flt.run(t, gyro, accel, es.Schedule(n))
     assert out.sigma[-1, 8] == pytest.approx(0.01 * rate * n * dt, rel=0.02)
     assert out.sigma[-1, 6] < 1e-3 and out.sigma[-1, 7] < 1e-3
+
+
+def _level_start(v_n=(0.0, 0.0, 0.0)):
+    """A level IMU heading north at 0.6 rad, 0.2 rad, 10 m with velocity ``v_n``; its g."""
+    x0 = sd.initial_state(0.6, 0.2, 10.0, list(v_n), [1.0, 0.0, 0.0, 0.0])
+    return x0, float(earth.gravity(0.6, 10.0))
 
 
 def _quiet_noise(accel_density=1e-9):
@@ -416,8 +421,7 @@ def _quiet_noise(accel_density=1e-9):
 
 def test_a_rest_offset_change_adds_its_variance_to_the_bias():
     noise = _quiet_noise()
-    x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
-    g = float(earth.gravity(0.6, 10.0))
+    x0, g = _level_start()
     n = 10
     t = np.arange(1, n + 1) * 0.05
     var = np.array([1e-5, 2e-5, 3e-5, 1e-8, 2e-8, 3e-8])
@@ -441,8 +445,7 @@ def test_a_standstills_accelerometer_noise_replaces_the_models_in_the_propagatio
     # variance grows by q_a dt per step, by the schedule's still_q_a where that is set and
     # smaller than the filter's own (a larger one is not taken).
     noise = _quiet_noise(accel_density=2e-3)
-    x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
-    g = float(earth.gravity(0.6, 10.0))
+    x0, g = _level_start()
     n, dt = 40, 0.05
     t = np.arange(1, n + 1) * dt
     q_a = noise.q_a
@@ -466,8 +469,7 @@ def test_nhc_sigma_grows_with_the_forward_speed(speed):
     # A level car driving straight at a constant speed, next to no noise and a tiny P: the
     # NHC's innovation sigma is its R, nhc_sigma + nhc_sigma_speed |v_x| per row.
     noise = _quiet_noise()
-    x0 = sd.initial_state(0.6, 0.2, 10.0, [speed, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
-    g = float(earth.gravity(0.6, 10.0))
+    x0, g = _level_start([speed, 0.0, 0.0])
     n = 20
     t = np.arange(1, n + 1) * 0.05
     sched = es.Schedule(
@@ -488,8 +490,7 @@ def test_propagation_carries_the_heading_mode_and_gains_no_heading_information()
     # a 20 Hz interval turns the car by 0.86 deg here.
     noise = _quiet_noise()
     u, rate, n, dt = 4.0, 0.3, 400, 0.05
-    x0 = sd.initial_state(0.6, 0.2, 10.0, [u, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
-    g = float(earth.gravity(0.6, 10.0))
+    x0, g = _level_start([u, 0.0, 0.0])
     t = np.arange(1, n + 1) * dt
     gyro = np.tile([0.0, 0.0, rate], (n, 1))
     accel = np.tile([0.0, u * rate, -g], (n, 1))
@@ -550,8 +551,7 @@ def _turning_run(schedule_of, n=40):
     )  # fmt: skip
     noise = es.FilterNoise.from_error_model(model)
     speed, rate = 4.0, 0.3
-    x0 = sd.initial_state(0.6, 0.2, 10.0, [speed, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
-    g = float(earth.gravity(0.6, 10.0))
+    x0, g = _level_start([speed, 0.0, 0.0])
     t = np.arange(1, n + 1) * 0.05
     gyro = np.tile([0.0, 0.0, rate], (n, 1))
     accel = np.tile([0.0, speed * rate, -g], (n, 1))
@@ -678,8 +678,7 @@ def test_rest_offsets_act_only_while_the_car_stands():
     # by var (m dt)^2 after m steps, the attitude's by var_g (m dt)^2; once the car moves
     # again (sample 20) they stop acting, and what they did stays.
     noise = _quiet_noise()
-    x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
-    g = float(earth.gravity(0.6, 10.0))
+    x0, g = _level_start()
     n, dt = 30, 0.05
     t = np.arange(1, n + 1) * dt
     var = np.array([1e-5, 2e-5, 3e-5, 1e-8, 2e-8, 3e-8])
@@ -739,8 +738,7 @@ def test_a_damped_channel_ends_at_its_reference_error(h_ref, h_ref_sigma, expect
     # to nothing in this case); an exact reference takes it to zero; an independent
     # one of 2 cm, to its 4e-4; a reference elsewhere, given without a sigma, is exact.
     noise = _quiet_noise()
-    x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
-    g = float(earth.gravity(0.6, 10.0))
+    x0, g = _level_start()
     n, dt = 3000, 0.05  # 150 s: the loop's 10 s time constant fifteen times over
     t = np.arange(1, n + 1) * dt
     P0 = np.diag(np.full(15, 1e-14))
@@ -760,7 +758,7 @@ def test_a_damped_channel_ends_at_its_reference_error(h_ref, h_ref_sigma, expect
 
 def test_a_negative_reference_height_sigma_is_refused():
     noise = _quiet_noise()
-    x0 = sd.initial_state(0.6, 0.2, 10.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+    x0, _ = _level_start()
     with pytest.raises(ValueError, match="h_ref_sigma = -1"):
         es.ErrorStateFilter(
             x0, np.eye(15) * 1e-6, noise, t0=0.0, vertical="damped", h_ref_sigma=-1.0
@@ -774,8 +772,7 @@ def test_the_reference_height_alone_propagates_as_the_whole_consider_block():
     import dataclasses
 
     noise = _quiet_noise(accel_density=1e-3)
-    x0 = sd.initial_state(0.6, 0.2, 10.0, [1.0, 0.5, 0.0], [1.0, 0.0, 0.0, 0.0])
-    g = float(earth.gravity(0.6, 10.0))
+    x0, g = _level_start([1.0, 0.5, 0.0])
     n, dt = 400, 0.05
     t = np.arange(1, n + 1) * dt
     gyro = np.tile([0.01, -0.02, 0.2], (n, 1))
