@@ -194,6 +194,28 @@ class NavConfig:
         "mean (their expected value) or full (also their variance, Gelb's truncated "
         "second-order filter)",
     )
+    # The aids' sigmas and spacing: what the bench car does at its constraints, measured
+    # (bench.odometer.constraint_stats; the reasons are in bench.trial.aiding_data), so that
+    # an experiment can change them without touching the code.
+    zupt_sigma_m_s: float = param(
+        0.0001, "ZUPT sigma per axis: the standing car's velocity at the stamps", unit="m/s",
+        gt=0.0,
+    )
+    zupt_interval_s: float = param(
+        0.4, "time between ZUPTs at a standstill (0: every sample)", unit="s", ge=0.0
+    )
+    nhc_sigma_m_s: tuple[float, float] = param(
+        (0.007, 0.0055),
+        "NHC sigma at the rear contact, lateral and vertical (the vertical grows with the "
+        "speed by nhc_sigma_per_speed)", unit="m/s", gt=0.0,
+    )  # fmt: skip
+    nhc_sigma_per_speed: tuple[float, float] = param(
+        (0.0, 0.006), "growth of the NHC sigmas with the forward speed, lateral and vertical",
+        unit="(m/s)/(m/s)", ge=0.0,
+    )  # fmt: skip
+    nhc_interval_s: float = param(
+        0.4, "time between NHC updates while moving (0: every sample)", unit="s", ge=0.0
+    )
 
     def validate(self) -> None:
         """Check the aid set, the estimated parameters and the second order."""

@@ -303,8 +303,11 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
     from bench import odometer
     from ins.aids import AidConfig
 
+    nav = scenario.nav
     aux: dict[str, Any] = {
         # The IMU channels are advanced by their delays in the pipeline (NavOptions).
+        # The sigmas and spacings of the ZUPT and the NHC are the scenario's (nav.*); the
+        # reasons for their defaults follow.
         # ZUPT: where the detector fires the car stands to 0.1 mm/s rms (at the 20 Hz
         # stamps, seeds 1-3), the sigma here, every 8th sample (0.4 s): at every 4th (0.2 s)
         # the innovations were correlated (lag 1: +0.176, white within 0.016; the standing
@@ -332,23 +335,23 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # 2.5-3.2 ms on seeds 1-10, median 2.9 ms).
         "aid_config": AidConfig(
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
-            zupt_sigma_m_s=0.0001,
-            zupt_interval_s=0.4,
+            zupt_sigma_m_s=nav.zupt_sigma_m_s,
+            zupt_interval_s=nav.zupt_interval_s,
             rest_noise_window_s=1.0,
-            nhc_sigma_m_s=(0.007, 0.0055),
-            nhc_sigma_per_speed=(0.0, 0.006),
-            nhc_interval_s=0.4,
+            nhc_sigma_m_s=nav.nhc_sigma_m_s,
+            nhc_sigma_per_speed=nav.nhc_sigma_per_speed,
+            nhc_interval_s=nav.nhc_interval_s,
             nhc_slip_s=-0.011,
             odo_slip_s=0.0029,
-            estimate_scale_factors=scenario.nav.estimate_scale_factors,
-            estimate_aid_params=scenario.nav.estimate_aid_params,
-            second_order=scenario.nav.second_order,
+            estimate_scale_factors=nav.estimate_scale_factors,
+            estimate_aid_params=nav.estimate_aid_params,
+            second_order=nav.second_order,
             # With odometer_noise = "ticks": the rear wheels' speed less the rear axle's,
             # beyond the slip (seeds 1-10, interval means above 0.3 m/s): 1.6 + 0.8 |v|
             # mm/s rms, correlated as a damped oscillation (the bounce: 2.05 Hz, damping
             # 0.65; lag 0.05 s 0.81, 0.1 s 0.56, 0.2 s 0.10), here a Gauss-Markov error
             # with the low-frequency density of its first lobe (tau 0.11 s).
-            odo_noise=scenario.nav.odometer_noise,
+            odo_noise=nav.odometer_noise,
             odo_roll_sigma=(0.0016, 0.0008),
             odo_roll_tau_s=0.11,
         )

@@ -75,29 +75,77 @@ def test_prefilter_option_navigates_like_the_calibration_it_refines():
     assert m["twodrms_m"] < 3.0 * plain["twodrms_m"] + 0.5
 
 
-def test_estimated_scale_factors_reach_the_metrics():
+LAP = ["nav.aids=zupt+nhc+odo", "drive.laps=1"]
+
+
+@pytest.fixture(scope="module")
+def lap_bench():
+    """One lap of triangle-3-stops, seed 2, navigated with zupt+nhc+odo."""
+    return trial.run_bench(load_scenario("triangle-3-stops", LAP), 2, progress=lambda f: None)
+
+
+def _renavigated(bench, sets):
+    """The bench's drive and samples navigated with the scenario of ``LAP + sets``."""
+    sc = load_scenario("triangle-3-stops", [*LAP, *sets])
+    aux = dict(bench.aux)
+    aux["aid_config"] = trial.aiding_data(sc, bench.truth, 2, bench.profile)["aid_config"]
+    b = trial.BenchRun(sc, 2, bench.truth, bench.samples, bench.profile, bench.error_model, aux)
+    return b, trial.navigate_bench(b)
+
+
+def test_estimated_scale_factors_reach_the_metrics(lap_bench):
     """nav.estimate_scale_factors: the estimate and its sigma land in metrics.json's dict."""
     from bench.sensors import chain as chain_mod
 
-    sets = ["nav.aids=zupt+nhc+odo", "drive.laps=1"]
-    bench = trial.run_bench(load_scenario("triangle-3-stops", sets), 2, progress=lambda f: None)
+    bench = lap_bench
     plain = trial.score_run(bench, trial.navigate_bench(bench), "zupt+nhc+odo")
     assert "estimated_scale_factors" not in plain
-    est = load_scenario("triangle-3-stops", [*sets, "nav.estimate_scale_factors=gz"])
-    aux = dict(bench.aux)
-    aux["aid_config"] = trial.aiding_data(est, bench.truth, 2, bench.profile)["aid_config"]
-    assert aux["aid_config"] == dataclasses.replace(
+    est_bench, run = _renavigated(bench, ["nav.estimate_scale_factors=gz"])
+    assert est_bench.aux["aid_config"] == dataclasses.replace(
         bench.aux["aid_config"], estimate_scale_factors="gz"
     )
-    run = trial.navigate_bench(
-        trial.BenchRun(est, 2, bench.truth, bench.samples, bench.profile, bench.error_model, aux)
-    )
+    est = est_bench.scenario
     m = trial.score_run(bench, run, "zupt+nhc+odo")
     gz = m["estimated_scale_factors"]["gz"]
     assert list(m["estimated_scale_factors"]) == ["gz"]
     true = chain_mod.chain_for(est.sensor, 2, bench.truth.dt).gyro.scale_error[2] * 1e6
     assert 0 < gz["sigma_ppm"] < 1e4  # below the profile's 1 % prior
     assert abs(gz["estimate_ppm"] - true) < 3 * gz["sigma_ppm"], (gz, true)
+
+
+def test_the_scenarios_aid_sigmas_reach_the_filter(lap_bench):
+    """nav.zupt_sigma_m_s, nav.nhc_sigma_m_s, ...: the trial's AidConfig, and the innovations.
+
+    The defaults are the bench's measured ones. A tighter NHC or ZUPT sigma is a smaller R:
+    each update's predicted innovation variance ``S = H P H^T + R`` falls with it.
+    """
+    cfg = lap_bench.aux["aid_config"]
+    nav = lap_bench.scenario.nav
+    assert (cfg.zupt_sigma_m_s, cfg.zupt_interval_s) == (nav.zupt_sigma_m_s, nav.zupt_interval_s)
+    assert (cfg.nhc_sigma_m_s, cfg.nhc_sigma_per_speed, cfg.nhc_interval_s) == (
+        (0.007, 0.0055), (0.0, 0.006), 0.4
+    )
+    base = lap_bench, trial.navigate_bench(lap_bench)
+    tight = _renavigated(lap_bench, ["nav.nhc_sigma_m_s=[0.001, 0.003]", "nav.zupt_sigma_m_s=5e-5"])
+    assert tight[0].aux["aid_config"] == dataclasses.replace(
+        cfg, nhc_sigma_m_s=(0.001, 0.003), zupt_sigma_m_s=5e-5
+    )
+    spaced = _renavigated(lap_bench, ["nav.nhc_interval_s=0.8", "nav.zupt_interval_s=0.8"])
+    counts = []
+    for (_, run), r_lateral in ((base, 0.007), (tight, 0.001)):
+        inn = run.extras["result"].innovations
+        nhc, zupt = inn.of("nhc"), inn.of("velocity")
+        counts.append((nhc.t.size, zupt.t.size))
+        assert np.all(nhc.sigma[nhc.nis >= 0, 0] >= r_lateral * (1 - 1e-9))  # S >= R
+    tight_inn = tight[1].extras["result"].innovations
+    base_inn = base[1].extras["result"].innovations
+    assert np.median(tight_inn.of("nhc").sigma[:, 0]) < 0.007  # below the base run's R
+    assert np.median(tight_inn.of("velocity").sigma) < np.median(base_inn.of("velocity").sigma)
+    assert counts[0] == counts[1]
+    inn = spaced[1].extras["result"].innovations
+    n_nhc, n_zupt = inn.of("nhc").t.size, inn.of("velocity").t.size
+    assert 0.4 * counts[0][0] < n_nhc < 0.6 * counts[0][0]
+    assert 0.4 * counts[0][1] < n_zupt < 0.6 * counts[0][1]
 
 
 def test_estimated_aid_params_reach_the_metrics():
