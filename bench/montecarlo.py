@@ -76,10 +76,11 @@ def truth_at(truth: Any, t: np.ndarray) -> np.ndarray:
 def rotation_consistent_velocity(
     v_hat_n: np.ndarray, v_n: np.ndarray, e: np.ndarray, P: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity error (3,) and its covariance (3, 3) with the heading error taken out.
+    """Velocity error (..., 3) and its covariance (..., 3, 3) with the heading error taken out.
 
-    ``e`` (>= 9,) and ``P`` the filter's error (``ins.errorstate.error_between``: additive
-    ``v_hat - v``, attitude error psi with ``C_true = R(psi) C_hat``) and covariance.
+    ``e`` (..., >= 9) and ``P`` (..., n, n) the filter's error
+    (``ins.errorstate.error_between``: additive ``v_hat - v``, attitude error psi with
+    ``C_true = R(psi) C_hat``) and covariance; leading axes are epochs.
     Returns ``v_hat - R_D(-psi_D) v``, the truth's velocity turned into the estimate's
     heading, and ``T P T^T`` with ``T = I + (e_D x v_hat)`` in the psi_D column, its first
     order. The two differ from the additive error only at second order: by ``v psi_D^2/2``
@@ -91,18 +92,24 @@ def rotation_consistent_velocity(
     """
     from ins.attitude import dcm_from_rotvec
 
-    turned = dcm_from_rotvec([0.0, 0.0, -float(e[8])]) @ np.asarray(v_n, float)
-    T = np.zeros((3, P.shape[0]))
-    T[:, 3:6] = np.eye(3)
-    T[0, 8], T[1, 8] = -v_hat_n[1], v_hat_n[0]
-    return np.asarray(v_hat_n, float) - turned, T @ P @ T.T
+    v_hat_n = np.asarray(v_hat_n, float)
+    e = np.asarray(e, float)
+    P = np.asarray(P, float)
+    psi_d = np.zeros(e.shape[:-1] + (3,))
+    psi_d[..., 2] = -e[..., 8]
+    turned = np.einsum("...ij,...j->...i", dcm_from_rotvec(psi_d), np.asarray(v_n, float))
+    T = np.zeros(e.shape[:-1] + (3, P.shape[-1]))
+    T[..., :, 3:6] = np.eye(3)
+    T[..., 0, 8], T[..., 1, 8] = -v_hat_n[..., 1], v_hat_n[..., 0]
+    return v_hat_n - turned, T @ P @ np.swapaxes(T, -1, -2)
 
 
 def axis_errors(x_hat: np.ndarray, e: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """Normalised squared errors ``e_i^2 / P_ii`` (9,) per axis, in :data:`AXIS_SERIES` order.
+    """Normalised squared errors ``e_i^2 / P_ii`` (..., 9) per axis, in :data:`AXIS_SERIES` order.
 
-    ``x_hat`` (10,) the estimate, ``e`` and ``P`` its error (``ins.errorstate.error_between``)
-    and covariance (>= 9). Position and velocity are resolved along the estimated track
+    ``x_hat`` (..., 10) the estimate, ``e`` and ``P`` its error
+    (``ins.errorstate.error_between``) and covariance (>= 9); leading axes are epochs.
+    Position and velocity are resolved along the estimated track
     (the estimate's horizontal velocity, or its heading below :data:`MOVING_SPEED_M_S`),
     across it and down: the axes the filter's covariance lies along, narrow along the
     track where the odometer holds the speed, long across it where the heading is
@@ -113,17 +120,33 @@ def axis_errors(x_hat: np.ndarray, e: np.ndarray, P: np.ndarray) -> np.ndarray:
     """
     from ins.attitude import dcm_from_quat
 
-    C = dcm_from_quat(x_hat[6:10])
-    vh = np.array([x_hat[3], x_hat[4], 0.0])
-    speed = float(np.hypot(vh[0], vh[1]))
-    a = vh if speed >= MOVING_SPEED_M_S else np.array([C[0, 0], C[1, 0], 0.0])
-    a = a / np.linalg.norm(a)
-    T = np.array([a, [-a[1], a[0], 0.0], [0.0, 0.0, 1.0]])
-    out = np.empty(9)
-    for j, (sl, R) in enumerate(((slice(0, 3), T), (slice(3, 6), T), (slice(6, 9), C.T))):
-        ej = R @ e[sl]
-        out[3 * j : 3 * j + 3] = ej**2 / np.diag(R @ P[sl, sl] @ R.T)
+    x_hat = np.asarray(x_hat, float)
+    e = np.asarray(e, float)
+    P = np.asarray(P, float)
+    C = dcm_from_quat(x_hat[..., 6:10])
+    vh = np.zeros(x_hat.shape[:-1] + (3,))
+    vh[..., :2] = x_hat[..., 3:5]
+    heading = np.zeros_like(vh)
+    heading[..., :2] = C[..., :2, 0]
+    moving = np.hypot(vh[..., 0], vh[..., 1]) >= MOVING_SPEED_M_S
+    a = np.where(moving[..., None], vh, heading)
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    T = np.zeros(vh.shape[:-1] + (3, 3))
+    T[..., 0, :] = a
+    T[..., 1, 0], T[..., 1, 1] = -a[..., 1], a[..., 0]
+    T[..., 2, 2] = 1.0
+    out = np.empty(x_hat.shape[:-1] + (9,))
+    blocks = ((slice(0, 3), T), (slice(3, 6), T), (slice(6, 9), np.swapaxes(C, -1, -2)))
+    for j, (sl, R) in enumerate(blocks):
+        ej = np.einsum("...ij,...j->...i", R, e[..., sl])
+        var = np.einsum("...ij,...jk,...ik->...i", R, P[..., sl, sl], R)
+        out[..., 3 * j : 3 * j + 3] = ej**2 / var
     return out
+
+
+def _normalised(e: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """``e^T P^-1 e`` per epoch: ``e`` (m, k), ``P`` (m, k, k), through a solve."""
+    return np.einsum("mi,mi->m", e, np.linalg.solve(P, e[..., None])[..., 0])
 
 
 def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
@@ -131,7 +154,7 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
 
     Also the diagnostic :data:`VELOCITY_RC` (:func:`rotation_consistent_velocity`), the
     per-axis :data:`AXIS_SERIES` (:func:`axis_errors`) and ``speed_m_s``, the true
-    horizontal speed.
+    horizontal speed. All epochs at once.
     """
     from ins import errorstate
     from ins.measurements import velocity_second_order_covariance
@@ -140,24 +163,21 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
     if res.P is None:
         raise ValueError("nees_series: the run kept no covariance (record_cov)")
     sol = res.solution
-    truth = bench.truth
     idx = np.flatnonzero(sol.t >= run.t_start - 1e-9)[::stride]
-    x_truth = truth_at(truth, sol.t[idx])
-    out = {name: np.empty(len(idx)) for name in (*BLOCKS, VELOCITY_RC)}
-    axes = np.empty((len(idx), len(AXIS_SERIES)))
-    states = sol.states
-    for j, i in enumerate(idx):
-        e = errorstate.error_between(states[i], np.zeros(6), x_truth[j], np.zeros(6))
-        for name, sl in BLOCKS.items():
-            P = res.P[i][sl, sl]
-            out[name][j] = float(e[sl] @ np.linalg.solve(P, e[sl]))
-        P9 = res.P[i][:9, :9]
-        if res.velocity_second_order:
-            P9 = P9.copy()
-            P9[3:6, 3:6] -= velocity_second_order_covariance(states[i][3:6], P9[6:9, 6:9])
-        ev, Pv = rotation_consistent_velocity(states[i][3:6], x_truth[j][3:6], e, P9)
-        out[VELOCITY_RC][j] = float(ev @ np.linalg.solve(Pv, ev))
-        axes[j] = axis_errors(states[i], e, res.P[i])
+    x_truth = truth_at(bench.truth, sol.t[idx])
+    x_hat = sol.states[idx]
+    P = res.P[idx]
+    zeros = np.zeros((len(idx), 6))
+    e = errorstate.error_between(x_hat, zeros, x_truth, zeros)
+    out = {name: _normalised(e[:, sl], P[:, sl, sl]) for name, sl in BLOCKS.items()}
+    P9 = P[:, :9, :9]
+    if res.velocity_second_order:
+        P9 = P9.copy()
+        for j in range(len(idx)):
+            P9[j, 3:6, 3:6] -= velocity_second_order_covariance(x_hat[j, 3:6], P9[j, 6:9, 6:9])
+    ev, Pv = rotation_consistent_velocity(x_hat[:, 3:6], x_truth[:, 3:6], e, P9)
+    out[VELOCITY_RC] = _normalised(ev, Pv)
+    axes = axis_errors(x_hat, e, P)
     for k, name in enumerate(AXIS_SERIES):
         out[name] = axes[:, k]
     out["speed_m_s"] = np.hypot(x_truth[:, 3], x_truth[:, 4])

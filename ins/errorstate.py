@@ -447,19 +447,25 @@ def corrected(
 
 
 def error_between(x_hat: ArrayLike, bias_hat: ArrayLike, x: ArrayLike, bias: ArrayLike) -> Array:
-    """Error state (15,) of an estimate relative to a truth (inverse of :func:`corrected`)."""
+    """Error state (..., 15) of an estimate relative to a truth (inverse of :func:`corrected`).
+
+    ``x_hat``, ``x`` (..., 10) and ``bias_hat``, ``bias`` (..., 6), with leading axes for a
+    series of epochs.
+    """
     from ins import attitude
 
     xh = np.asarray(x_hat, float)
     xt = np.asarray(x, float)
-    m, n = earth.radii(xh[0])
-    dx = np.empty(N_STATES)
-    dx[0] = (xh[0] - xt[0]) * (m + xh[2])
-    dx[1] = (xh[1] - xt[1]) * (n + xh[2]) * np.cos(xh[0])
-    dx[2] = -(xh[2] - xt[2])
-    dx[3:6] = xh[3:6] - xt[3:6]
-    dx[6:9] = attitude.rotvec_from_quat(attitude.quat_mul(xt[6:10], attitude.quat_conj(xh[6:10])))
-    dx[9:15] = np.asarray(bias, float) - np.asarray(bias_hat, float)
+    m, n = earth.radii(xh[..., 0])
+    dx = np.empty(xh.shape[:-1] + (N_STATES,))
+    dx[..., 0] = (xh[..., 0] - xt[..., 0]) * (m + xh[..., 2])
+    dx[..., 1] = (xh[..., 1] - xt[..., 1]) * (n + xh[..., 2]) * np.cos(xh[..., 0])
+    dx[..., 2] = -(xh[..., 2] - xt[..., 2])
+    dx[..., 3:6] = xh[..., 3:6] - xt[..., 3:6]
+    dx[..., 6:9] = attitude.rotvec_from_quat(
+        attitude.quat_mul(xt[..., 6:10], attitude.quat_conj(xh[..., 6:10]))
+    )
+    dx[..., 9:15] = np.asarray(bias, float) - np.asarray(bias_hat, float)
     return dx
 
 

@@ -175,18 +175,8 @@ def _schedule(still, meas, n, sig=SIG):
 
 
 def _errors(xh, bh, truth_states, truth_bias):
-    """Error states (m, 15) of estimates against truth (vectorised error_between)."""
-    m, n = earth.radii(xh[:, 0])
-    dx = np.empty((xh.shape[0], 15))
-    dx[:, 0] = (xh[:, 0] - truth_states[:, 0]) * (m + xh[:, 2])
-    dx[:, 1] = (xh[:, 1] - truth_states[:, 1]) * (n + xh[:, 2]) * np.cos(xh[:, 0])
-    dx[:, 2] = truth_states[:, 2] - xh[:, 2]
-    dx[:, 3:6] = xh[:, 3:6] - truth_states[:, 3:6]
-    dx[:, 6:9] = attitude.rotvec_from_quat(
-        attitude.quat_mul(truth_states[:, 6:10], attitude.quat_conj(xh[:, 6:10]))
-    )
-    dx[:, 9:] = truth_bias - bh
-    return dx
+    """Error states (m, 15) of estimates against truth."""
+    return es.error_between(xh, bh, truth_states, truth_bias)
 
 
 def _run_once(drive, seed, tweak=None):

@@ -182,6 +182,21 @@ def test_correction_inverts_the_error_definition():
     assert np.allclose(es.error_between(x, bias, xt, bt), dx, rtol=1e-9, atol=1e-12)
 
 
+def test_error_between_a_series_is_each_epochs_error():
+    x, bias, *_ = _nominal(1)
+    rng = np.random.default_rng(4)
+    dxs = rng.normal(size=(6, 15)) * np.r_[3.0 * np.ones(3), 0.2 * np.ones(3), 0.05 * np.ones(3),
+                                           1e-3 * np.ones(3), 1e-4 * np.ones(3)]  # fmt: skip
+    truths = [es.corrected(x, bias, d) for d in dxs]
+    xt = np.array([t[0] for t in truths])
+    bt = np.array([t[1] for t in truths])
+    got = es.error_between(np.tile(x, (6, 1)), np.tile(bias, (6, 1)), xt, bt)
+    assert got.shape == (6, 15)
+    for k in range(6):
+        assert np.array_equal(got[k], es.error_between(x, bias, xt[k], bt[k]))
+    assert np.allclose(got, dxs, rtol=1e-9, atol=1e-12)
+
+
 def test_sparse_propagation_equals_the_dense_product():
     x, bias, f_m, w_m, tau = _nominal(2)
     rng = np.random.default_rng(0)

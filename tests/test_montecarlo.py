@@ -283,3 +283,29 @@ def test_nis_epochs_leave_out_times_a_run_did_not_update():
     np.testing.assert_allclose(t, [0.0, 1.0, 3.0])
     np.testing.assert_allclose(nis, [1.0, 2.0, 4.0])
     assert nis_epochs([a, {"t": [], "nis": []}])[0].size == 0
+
+
+def test_the_metrics_of_a_series_are_each_epochs_metrics():
+    from bench.montecarlo import _normalised, axis_errors
+
+    rng = np.random.default_rng(17)
+    m = 7
+    x_hat = np.tile(X_HAT, (m, 1))
+    x_hat[:, 3:6] += rng.normal(0.0, 1.0, (m, 3))
+    x_hat[2, 3:6] = [0.01, 0.02, 0.0]  # slower than MOVING_SPEED_M_S: along the heading
+    x_hat[:, 6:10] = [quat_from_euler(*rng.normal(0.0, 0.1, 2), rng.uniform(-3, 3))
+                      for _ in range(m)]  # fmt: skip
+    e = rng.normal(0.0, 0.1, (m, 15))
+    L = rng.normal(size=(m, 15, 15))
+    P = L @ np.swapaxes(L, 1, 2) + 0.1 * np.eye(15)
+    axes = axis_errors(x_hat, e, P)
+    ev, Pv = rotation_consistent_velocity(x_hat[:, 3:6], x_hat[:, 3:6] + 0.1, e, P[:, :9, :9])
+    assert axes.shape == (m, 9) and ev.shape == (m, 3) and Pv.shape == (m, 3, 3)
+    for k in range(m):
+        assert axes[k] == pytest.approx(axis_errors(x_hat[k], e[k], P[k]), rel=1e-12)
+        one = rotation_consistent_velocity(x_hat[k, 3:6], x_hat[k, 3:6] + 0.1, e[k], P[k, :9, :9])
+        assert ev[k] == pytest.approx(one[0], rel=1e-12, abs=1e-15)
+        assert Pv[k] == pytest.approx(one[1], rel=1e-12)
+    # the block NEES through a solve, against the explicit inverse
+    want = [e[k, 3:6] @ np.linalg.inv(P[k, 3:6, 3:6]) @ e[k, 3:6] for k in range(m)]
+    assert _normalised(e[:, 3:6], P[:, 3:6, 3:6]) == pytest.approx(want, rel=1e-10)
