@@ -452,8 +452,6 @@ def error_between(x_hat: ArrayLike, bias_hat: ArrayLike, x: ArrayLike, bias: Arr
     ``x_hat``, ``x`` (..., 10) and ``bias_hat``, ``bias`` (..., 6), with leading axes for a
     series of epochs.
     """
-    from ins import attitude
-
     xh = np.asarray(x_hat, float)
     xt = np.asarray(x, float)
     m, n = earth.radii(xh[..., 0])

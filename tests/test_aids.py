@@ -174,11 +174,6 @@ def _schedule(still, meas, n, sig=SIG):
     return s
 
 
-def _errors(xh, bh, truth_states, truth_bias):
-    """Error states (m, 15) of estimates against truth."""
-    return es.error_between(xh, bh, truth_states, truth_bias)
-
-
 def _run_once(drive, seed, tweak=None):
     """One seeded run on the filter's own IMU model; ``tweak(schedule, meas, rng)`` may
     change the schedule (its measurements) before the run."""
@@ -205,7 +200,7 @@ def _run_once(drive, seed, tweak=None):
     x0, _ = es.corrected(truth.states[0], np.zeros(6), -dx0)
     flt = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free")
     out = flt.run(t, gyro, accel, schedule, record_cov=True)
-    err = _errors(
+    err = es.error_between(
         out.x, out.bias, truth.states[1:], np.column_stack([np.tile(b_a, (n, 1)), bg[1:]])
     )
     return out, err
@@ -723,7 +718,7 @@ def test_a_noiseless_run_has_zero_error_and_converges_from_an_offset(drive):
     exact = es.ErrorStateFilter(truth.states[0], P0, noise, t0=0.0, vertical="free").run(
         t, gyro, accel, sched
     )
-    err = _errors(exact.x, exact.bias, truth.states[1:], np.zeros((n, 6)))
+    err = es.error_between(exact.x, exact.bias, truth.states[1:], np.zeros((n, 6)))
     # (The true samples at the stops carry the Earth rate of the design latitude, not of the
     # truth's: ZARU sees a 1e-9 rad/s mismatch, hence "zero" at these levels.)
     assert np.abs(err[:, :3]).max() < 1e-6 and np.abs(err[:, 3:6]).max() < 1e-7
@@ -736,7 +731,7 @@ def test_a_noiseless_run_has_zero_error_and_converges_from_an_offset(drive):
     tight = dict(zupt=1e-3, nhc=1e-3, odo=1e-3, gnss=np.full(3, 0.01))
     sched = _schedule(still, meas, n, tight)
     out = es.ErrorStateFilter(x0, P0, noise, t0=0.0, vertical="free").run(t, gyro, accel, sched)
-    err = _errors(out.x, out.bias, truth.states[1:], np.zeros((n, 6)))
+    err = es.error_between(out.x, out.bias, truth.states[1:], np.zeros((n, 6)))
     assert np.abs(err[-1, :3]).max() < 0.05
     assert np.abs(err[-1, 3:6]).max() < 0.01
     assert np.degrees(np.abs(err[-1, 6:9]).max()) < 0.05
@@ -1349,7 +1344,7 @@ def _corner_runs(
         )
         # The gyro bias is a slow Gauss-Markov drift in the model; here a constant: its
         # truth stays b_g (the NEES below covers position, velocity and attitude only).
-        err = _errors(out.x, out.bias, truth.states[1:], np.tile(np.r_[b_a, b_g], (n, 1)))
+        err = es.error_between(out.x, out.bias, truth.states[1:], np.tile(np.r_[b_a, b_g], (n, 1)))
         runs.append((out, err, scale - 1.0) if estimate else (out, err))
     return runs
 
@@ -1622,8 +1617,8 @@ def test_the_consider_covariance_carries_the_error_each_parameter_causes():
         k, err, pred = 20, [], []
         for a in range(0, n, k):
             out = f.run(t[a : a + k], gyro[a : a + k], accel_true[a : a + k], sch.slice(a, a + k))
-            err.append(_errors(out.x[-1:], out.bias[-1:], truth.states[a + k : a + k + 1],
-                               np.zeros((1, 6)))[0, :9])  # fmt: skip
+            x_true = truth.states[a + k]
+            err.append(es.error_between(out.x[-1], out.bias[-1], x_true, np.zeros(6))[:9])
             pred.append(f.pxc[:9, 1:10] @ (c[1:10] / np.diag(f.Pcc)[1:10]))
         runs.append((np.array(err), np.array(pred)))
     (e0, _), (e1, p1) = runs
