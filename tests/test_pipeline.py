@@ -148,13 +148,12 @@ def test_the_scenarios_aid_sigmas_reach_the_filter(lap_bench):
     assert 0.4 * counts[0][1] < n_zupt < 0.6 * counts[0][1]
 
 
-def test_estimated_aid_params_reach_the_metrics():
+def test_estimated_aid_params_reach_the_metrics(lap_bench):
     """nav.estimate_aid_params: the NHC point's estimate, in metres, and its sigma in metrics."""
-    sets = ["nav.aids=zupt+nhc", "drive.laps=1", "nav.estimate_aid_params=nhc_x+nhc_slip"]
-    sc = load_scenario("triangle-3-stops", sets)
-    bench = trial.run_bench(sc, 2, progress=lambda f: None)
+    sets = ["nav.aids=zupt+nhc", "nav.estimate_aid_params=nhc_x+nhc_slip"]
+    bench, run = _renavigated(lap_bench, sets)
     assert bench.aux["aid_config"].estimate_aid_params == "nhc_x+nhc_slip"
-    m = trial.score_run(bench, trial.navigate_bench(bench), "zupt+nhc")
+    m = trial.score_run(bench, run, "zupt+nhc")
     p = m["estimated_aid_params"]
     assert list(p) == ["nhc_x", "nhc_slip"]
     prior = bench.aux["aid_config"].nhc_param_sigma
