@@ -144,11 +144,6 @@ def axis_errors(x_hat: np.ndarray, e: np.ndarray, P: np.ndarray) -> np.ndarray:
     return out
 
 
-def _normalised(e: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """``e^T P^-1 e`` per epoch: ``e`` (m, k), ``P`` (m, k, k), through a solve."""
-    return np.einsum("mi,mi->m", e, np.linalg.solve(P, e[..., None])[..., 0])
-
-
 def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
     """Per-epoch NEES of the position, velocity and attitude blocks (epochs ``stride`` apart).
 
@@ -157,6 +152,7 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
     horizontal speed. All epochs at once.
     """
     from ins import errorstate
+    from ins.kalman import normalised_squares
     from ins.measurements import velocity_second_order_covariance
 
     res = run.extras["result"]
@@ -169,14 +165,14 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
     P = res.P[idx]
     zeros = np.zeros((len(idx), 6))
     e = errorstate.error_between(x_hat, zeros, x_truth, zeros)
-    out = {name: _normalised(e[:, sl], P[:, sl, sl]) for name, sl in BLOCKS.items()}
+    out = {name: normalised_squares(e[:, sl], P[:, sl, sl]) for name, sl in BLOCKS.items()}
     P9 = P[:, :9, :9]
     if res.velocity_second_order:
         P9 = P9.copy()
         for j in range(len(idx)):
             P9[j, 3:6, 3:6] -= velocity_second_order_covariance(x_hat[j, 3:6], P9[j, 6:9, 6:9])
     ev, Pv = rotation_consistent_velocity(x_hat[:, 3:6], x_truth[:, 3:6], e, P9)
-    out[VELOCITY_RC] = _normalised(ev, Pv)
+    out[VELOCITY_RC] = normalised_squares(ev, Pv)
     axes = axis_errors(x_hat, e, P)
     for k, name in enumerate(AXIS_SERIES):
         out[name] = axes[:, k]

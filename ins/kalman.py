@@ -94,6 +94,20 @@ def predict(x: ArrayLike, P: ArrayLike, phi: ArrayLike, qd: ArrayLike) -> tuple[
     return x_new, 0.5 * (P_new + P_new.T)
 
 
+def normalised_squares(e: ArrayLike, P: ArrayLike) -> Array:
+    """``e^T P^-1 e`` over leading axes: ``e`` (..., k), ``P`` (..., k, k), through a solve.
+
+    The NEES of an estimation error against its covariance, or the NIS of an innovation
+    against ``S``: chi-square with ``k`` degrees of freedom where the filter is consistent.
+    A series of epochs is one call (``e`` (m, k), ``P`` (m, k, k)); no explicit inverse.
+    """
+    e = np.asarray(e, dtype=float)
+    P = np.asarray(P, dtype=float)
+    if P.shape != e.shape + e.shape[-1:]:
+        raise ValueError(f"normalised_squares: e {e.shape} and P {P.shape}: expected P (..., k, k)")
+    return np.einsum("...i,...i->...", e, np.linalg.solve(P, e[..., None])[..., 0])
+
+
 @dataclass(frozen=True)
 class UpdateResult:
     """Outcome of one measurement update."""

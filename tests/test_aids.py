@@ -12,6 +12,7 @@ from ins import errorstate as es
 from ins import measurements as ms
 from ins import strapdown as sd
 from ins.imu_model import ImuErrorModel
+from ins.kalman import normalised_squares
 
 DT = 0.05
 LAT, LON, ALT = np.radians(37.2833), np.radians(127.0443), 50.0
@@ -221,7 +222,7 @@ def _nees_band_fraction(runs, block):
     for out, err in runs:
         e = err[:, block]
         Pb = out.P[:, block, block]
-        nees.append(np.einsum("ki,ki->k", e, np.linalg.solve(Pb, e[..., None])[..., 0]))
+        nees.append(normalised_squares(e, Pb))
     avg = np.mean(nees, axis=0)
     lo, hi = _band(block.stop - block.start, len(runs))
     return np.mean((avg >= lo) & (avg <= hi)), avg.mean()

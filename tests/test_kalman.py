@@ -106,3 +106,32 @@ def test_predict_keeps_p_symmetric():
     assert np.array_equal(P2, P2.T)
     assert np.allclose(x, phi @ np.ones(5))
     assert np.allclose(P2, phi @ P @ phi.T + qd)
+
+
+def test_normalised_squares_of_a_batch_are_each_epochs_and_chi_square():
+    rng = np.random.default_rng(23)
+    k, shape = 4, (5, 3)
+    L = rng.normal(size=shape + (k, k))
+    P = L @ np.swapaxes(L, -1, -2) + 0.05 * np.eye(k)
+    e = rng.normal(size=shape + (k,))
+    got = kalman.normalised_squares(e, P)
+    assert got.shape == shape
+    for i in np.ndindex(*shape):
+        cho = scipy.linalg.cho_factor(P[i])
+        assert got[i] == pytest.approx(e[i] @ scipy.linalg.cho_solve(cho, e[i]), rel=1e-10)
+    # errors drawn from N(0, P) give chi-square(k): mean k, variance 2k
+    n = 20000
+    C = np.linalg.cholesky(P[0, 0])
+    draws = rng.normal(size=(n, k)) @ C.T
+    d = kalman.normalised_squares(draws, np.broadcast_to(P[0, 0], (n, k, k)))
+    assert d.mean() == pytest.approx(k, abs=4 * np.sqrt(2 * k / n))
+    assert d.var() == pytest.approx(2 * k, rel=0.1)
+    # one innovation: the NIS that update() reports
+    H, R = rng.normal(size=(2, k)), np.diag([0.3, 0.2])
+    out = kalman.update(np.zeros(k), P[0, 0], [0.4, -0.7], H, R)
+    assert kalman.normalised_squares(out.innovation, out.S) == pytest.approx(out.nis, rel=1e-10)
+
+
+def test_normalised_squares_refuses_mismatched_shapes():
+    with pytest.raises(ValueError, match=r"e \(3,\) and P \(2, 2\)"):
+        kalman.normalised_squares(np.zeros(3), np.eye(2))

@@ -286,7 +286,8 @@ def test_nis_epochs_leave_out_times_a_run_did_not_update():
 
 
 def test_the_metrics_of_a_series_are_each_epochs_metrics():
-    from bench.montecarlo import _normalised, axis_errors
+    from bench.montecarlo import axis_errors
+    from ins.kalman import normalised_squares
 
     rng = np.random.default_rng(17)
     m = 7
@@ -308,4 +309,4 @@ def test_the_metrics_of_a_series_are_each_epochs_metrics():
         assert Pv[k] == pytest.approx(one[1], rel=1e-12)
     # the block NEES through a solve, against the explicit inverse
     want = [e[k, 3:6] @ np.linalg.inv(P[k, 3:6, 3:6]) @ e[k, 3:6] for k in range(m)]
-    assert _normalised(e[:, 3:6], P[:, 3:6, 3:6]) == pytest.approx(want, rel=1e-10)
+    assert normalised_squares(e[:, 3:6], P[:, 3:6, 3:6]) == pytest.approx(want, rel=1e-10)
