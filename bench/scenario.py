@@ -213,6 +213,12 @@ class NavConfig:
         (0.0, 0.006), "growth of the NHC sigmas with the forward speed, lateral and vertical",
         unit="(m/s)/(m/s)", ge=0.0,
     )  # fmt: skip
+    nhc_sigma_per_rate: tuple[float, float] = param(
+        (0.0, 0.0),
+        "growth of the NHC sigmas with the body's roll rate (lateral) and pitch rate (vertical), "
+        "added in quadrature: the body rocks on its springs and moves the NHC point over its "
+        "contact", unit="(m/s)/(rad/s)", ge=0.0,
+    )  # fmt: skip
     nhc_interval_s: float = param(
         0.4, "time between NHC updates while moving (0: every sample)", unit="s", ge=0.0
     )

@@ -340,6 +340,7 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
             rest_noise_window_s=1.0,
             nhc_sigma_m_s=nav.nhc_sigma_m_s,
             nhc_sigma_per_speed=nav.nhc_sigma_per_speed,
+            nhc_sigma_per_rate=nav.nhc_sigma_per_rate,
             nhc_interval_s=nav.nhc_interval_s,
             nhc_slip_s=-0.011,
             odo_slip_s=0.0029,
@@ -406,7 +407,7 @@ def _delay_arg(text: str) -> list[float]:
 VEHICLE_KEYS = (
     "zupt_sigma_m_s", "zupt_interval_s", "zaru_interval_s", "rest_noise_window_s",
     "nhc_sigma_m_s",
-    "nhc_sigma_per_speed", "nhc_interval_s", "nhc_slip_s",
+    "nhc_sigma_per_speed", "nhc_sigma_per_rate", "nhc_interval_s", "nhc_slip_s",
     "odo_slip_s", "estimate_scale_factors", "estimate_aid_params", "nhc_param_sigma",
     "odo_param_sigma", "second_order", "odo_noise", "odo_roll_sigma", "odo_roll_tau_s",
 )  # fmt: skip

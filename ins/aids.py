@@ -155,6 +155,12 @@ class AidConfig:
     #: grows with speed (the bench car's vertical error: 0.009 m/s rms below 0.5 m/s, 0.026
     #: at 3-4 m/s). The sigma is ``nhc_sigma_m_s + nhc_sigma_per_speed |v_x|`` (0 = constant)
     nhc_sigma_per_speed: tuple[float, float] = (0.0, 0.0)
+    #: growth of those sigmas with the body's roll rate (lateral) and pitch rate (vertical),
+    #: m/s per rad/s, i.e. m: the body rolls and pitches on its springs about a point that is
+    #: not the NHC point, which then moves over its contact by about that distance times the
+    #: rate. Added in quadrature: ``sqrt((nhc_sigma_m_s + nhc_sigma_per_speed |v_x|)^2 +
+    #: (nhc_sigma_per_rate omega)^2)`` with the filter's bias-free rate (0 = off)
+    nhc_sigma_per_rate: tuple[float, float] = (0.0, 0.0)
     #: lateral tyre slip of the NHC point per lateral acceleration, s: its expected lateral
     #: velocity is ``nhc_slip_s * omega_z * v_x`` (the bench car: -0.011 s; 0 = off, the
     #: slip is then part of the lateral sigma above)
@@ -456,6 +462,7 @@ def build_schedule(
         s.nhc_flag[:] = np.logical_not(still) & (np.arange(n) % every == 0)
         s.nhc_sigma = np.asarray(config.nhc_sigma_m_s, float)
         s.nhc_sigma_speed = np.asarray(config.nhc_sigma_per_speed, float)
+        s.nhc_sigma_rate = np.asarray(config.nhc_sigma_per_rate, float)
         s.nhc_lever = np.asarray(config.nhc_lever_b, float)
         s.nhc_slip = np.array([float(config.nhc_slip_s)])
     s.second_order = second_order_weights(config.second_order)

@@ -534,7 +534,10 @@ class Schedule:
     ``nhc_z`` (n, 2) m/s the body lateral and vertical velocity (zeros: the constraint),
     ``odo_z``/``odo_sigma`` (n,) m/s, ``gnss_lla`` (n, 3) rad, rad, m and ``gnss_sigma``
     (n, 3) m NED. Constant per type: ``zaru_sigma`` (3,) rad/s, ``nhc_sigma`` (2,) m/s
-    and ``nhc_sigma_speed`` (2,) its growth per m/s of forward speed,
+    and ``nhc_sigma_speed`` (2,) its growth per m/s of forward speed, ``nhc_sigma_rate`` (2,)
+    m its growth with the body's roll (lateral row) and pitch (vertical row) rate, added in
+    quadrature (``sqrt((a + b |v_x|)^2 + (c omega)^2)``; the car rolling and pitching on its
+    springs moves the body point over its contact),
     lever arms (3,) m body FRD, ``odo_mean`` (1,) > 0 when the speed is the mean over the
     sample interval (predicted as the mean of the interval's end speeds), ``nhc_slip`` (1,) s the
     lateral slip of the NHC point per lateral acceleration (``v_y = slip * omega_z * v_x``
@@ -573,6 +576,7 @@ class Schedule:
     nhc_z: Array = _FILLED
     nhc_sigma: Array = _FILLED
     nhc_sigma_speed: Array = _FILLED
+    nhc_sigma_rate: Array = _FILLED
     nhc_lever: Array = _FILLED
     nhc_slip: Array = _FILLED
     nhc_param_sigma: Array = _FILLED
@@ -612,7 +616,7 @@ class Schedule:
     _CONSTANT = {
         "zupt_oc": (1, 0.0), "zaru_sigma": (3, 1e-3), "rest_var": (6, 0.0),
         "nhc_sigma": (2, 0.05),
-        "nhc_sigma_speed": (2, 0.0), "nhc_lever": (3, 0.0),
+        "nhc_sigma_speed": (2, 0.0), "nhc_sigma_rate": (2, 0.0), "nhc_lever": (3, 0.0),
         "nhc_slip": (1, 0.0), "nhc_param_sigma": (2, 0.0), "odo_param_sigma": (2, 0.0),
         "gyro_sigma": (3, 0.0),
         "odo_lever": (3, 0.0), "odo_mean": (1, 0.0), "odo_scale": (1, 0.0),
@@ -663,8 +667,8 @@ class Schedule:
         return (
             self.vel_flag, self.vel_z, self.vel_sigma, self.zupt_oc, self.still_q_a,
             self.zaru_flag, self.zaru_sigma, self.rest_change, self.rest_var,
-            self.nhc_flag, self.nhc_z, self.nhc_sigma, self.nhc_sigma_speed, self.nhc_lever,
-            self.nhc_slip,
+            self.nhc_flag, self.nhc_z, self.nhc_sigma, self.nhc_sigma_speed, self.nhc_sigma_rate,
+            self.nhc_lever, self.nhc_slip,
             self.gyro_sigma, self.odo_flag, self.odo_z,
             self.odo_sigma, self.odo_lever, self.odo_mean, self.odo_scale, self.odo_slip,
             self.odo_dt, self.odo_chain, self.odo_tick, self.odo_roll, self.second_order,

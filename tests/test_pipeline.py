@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from bench import trial
+from bench.config import ConfigError
 from bench.scenario import load_scenario
 
 
@@ -146,6 +147,28 @@ def test_the_scenarios_aid_sigmas_reach_the_filter(lap_bench):
     n_nhc, n_zupt = inn.of("nhc").t.size, inn.of("velocity").t.size
     assert 0.4 * counts[0][0] < n_nhc < 0.6 * counts[0][0]
     assert 0.4 * counts[0][1] < n_zupt < 0.6 * counts[0][1]
+
+
+def test_the_nhc_sigma_grows_in_quadrature_with_the_rocking_rate(lap_bench):
+    """nav.nhc_sigma_per_rate: each NHC row's R gains ``(c omega)^2``, roll lateral, pitch vertical.
+
+    Up to the first NHC update the runs are the same, so its predicted innovation variance
+    ``S = H P H^T + R`` differs by R alone: by ``(c omega_y)^2`` in the vertical row, four
+    times that for twice ``c``, and not at all in the lateral row when only the vertical
+    rate term is on.
+    """
+    sigmas = []
+    for c in (0.0, 1.1, 2.2):
+        bench, run = _renavigated(lap_bench, [f"nav.nhc_sigma_per_rate=[0.0, {c}]"])
+        assert bench.aux["aid_config"].nhc_sigma_per_rate == (0.0, c)
+        sigmas.append(run.extras["result"].innovations.of("nhc").sigma[0, :2])
+    (lat0, v0), (lat1, v1), (lat2, v2) = sigmas
+    assert lat0 == lat1 == lat2
+    d1, d2 = v1**2 - v0**2, v2**2 - v0**2
+    assert d1 > 0.0 and d2 == pytest.approx(4.0 * d1, rel=1e-9)
+    assert np.sqrt(d1) / 1.1 < 0.2  # a pitch rate, rad/s, of a car pulling away
+    with pytest.raises(ConfigError, match="nav.nhc_sigma_per_rate"):
+        load_scenario("triangle-3-stops", ["nav.nhc_sigma_per_rate=[0.0, -1.0]"])
 
 
 def test_estimated_aid_params_reach_the_metrics(lap_bench):
