@@ -85,6 +85,12 @@ def lap_bench():
     return trial.run_bench(load_scenario("triangle-3-stops", LAP), 2, progress=lambda f: None)
 
 
+@pytest.fixture(scope="module")
+def lap_run(lap_bench):
+    """The one-lap bench navigated with the scenario's defaults."""
+    return trial.navigate_bench(lap_bench)
+
+
 def _renavigated(bench, sets):
     """The bench's drive and samples navigated with the scenario of ``LAP + sets``."""
     sc = load_scenario("triangle-3-stops", [*LAP, *sets])
@@ -94,12 +100,12 @@ def _renavigated(bench, sets):
     return b, trial.navigate_bench(b)
 
 
-def test_estimated_scale_factors_reach_the_metrics(lap_bench):
+def test_estimated_scale_factors_reach_the_metrics(lap_bench, lap_run):
     """nav.estimate_scale_factors: the estimate and its sigma land in metrics.json's dict."""
     from bench.sensors import chain as chain_mod
 
     bench = lap_bench
-    plain = trial.score_run(bench, trial.navigate_bench(bench), "zupt+nhc+odo")
+    plain = trial.score_run(bench, lap_run, "zupt+nhc+odo")
     assert "estimated_scale_factors" not in plain
     est_bench, run = _renavigated(bench, ["nav.estimate_scale_factors=gz"])
     assert est_bench.aux["aid_config"] == dataclasses.replace(
@@ -114,7 +120,7 @@ def test_estimated_scale_factors_reach_the_metrics(lap_bench):
     assert abs(gz["estimate_ppm"] - true) < 3 * gz["sigma_ppm"], (gz, true)
 
 
-def test_the_scenarios_aid_sigmas_reach_the_filter(lap_bench):
+def test_the_scenarios_aid_sigmas_reach_the_filter(lap_bench, lap_run):
     """nav.zupt_sigma_m_s, nav.nhc_sigma_m_s, ...: the trial's AidConfig, and the innovations.
 
     The defaults are the bench's measured ones. A tighter NHC or ZUPT sigma is a smaller R:
@@ -126,7 +132,7 @@ def test_the_scenarios_aid_sigmas_reach_the_filter(lap_bench):
     assert (cfg.nhc_sigma_m_s, cfg.nhc_sigma_per_speed, cfg.nhc_interval_s) == (
         (0.007, 0.0055), (0.0, 0.006), 0.4
     )
-    base = lap_bench, trial.navigate_bench(lap_bench)
+    base = lap_bench, lap_run
     tight = _renavigated(lap_bench, ["nav.nhc_sigma_m_s=[0.001, 0.003]", "nav.zupt_sigma_m_s=5e-5"])
     assert tight[0].aux["aid_config"] == dataclasses.replace(
         cfg, nhc_sigma_m_s=(0.001, 0.003), zupt_sigma_m_s=5e-5
@@ -149,7 +155,7 @@ def test_the_scenarios_aid_sigmas_reach_the_filter(lap_bench):
     assert 0.4 * counts[0][1] < n_zupt < 0.6 * counts[0][1]
 
 
-def test_the_nhc_sigma_grows_in_quadrature_with_the_rocking_rate(lap_bench):
+def test_the_nhc_sigma_grows_in_quadrature_with_the_rocking_rate(lap_bench, lap_run):
     """nav.nhc_sigma_per_rate: each NHC row's R gains ``(c omega)^2``, roll lateral, pitch vertical.
 
     Up to the first NHC update the runs are the same, so its predicted innovation variance
@@ -157,11 +163,13 @@ def test_the_nhc_sigma_grows_in_quadrature_with_the_rocking_rate(lap_bench):
     times that for twice ``c``, and not at all in the lateral row when only the vertical
     rate term is on.
     """
-    sigmas = []
-    for c in (0.0, 1.1, 2.2):
+    assert lap_bench.aux["aid_config"].nhc_sigma_per_rate == (0.0, 0.0)  # off by default
+    runs = [lap_run]
+    for c in (1.1, 2.2):
         bench, run = _renavigated(lap_bench, [f"nav.nhc_sigma_per_rate=[0.0, {c}]"])
         assert bench.aux["aid_config"].nhc_sigma_per_rate == (0.0, c)
-        sigmas.append(run.extras["result"].innovations.of("nhc").sigma[0, :2])
+        runs.append(run)
+    sigmas = [run.extras["result"].innovations.of("nhc").sigma[0, :2] for run in runs]
     (lat0, v0), (lat1, v1), (lat2, v2) = sigmas
     assert lat0 == lat1 == lat2
     d1, d2 = v1**2 - v0**2, v2**2 - v0**2
