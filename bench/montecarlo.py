@@ -169,8 +169,7 @@ def nees_series(bench: Any, run: Any, stride: int = 1) -> dict[str, np.ndarray]:
     P9 = P[:, :9, :9]
     if res.velocity_second_order:
         P9 = P9.copy()
-        for j in range(len(idx)):
-            P9[j, 3:6, 3:6] -= velocity_second_order_covariance(x_hat[j, 3:6], P9[j, 6:9, 6:9])
+        P9[:, 3:6, 3:6] -= velocity_second_order_covariance(x_hat[:, 3:6], P9[:, 6:9, 6:9])
     ev, Pv = rotation_consistent_velocity(x_hat[:, 3:6], x_truth[:, 3:6], e, P9)
     out[VELOCITY_RC] = normalised_squares(ev, Pv)
     axes = axis_errors(x_hat, e, P)

@@ -269,13 +269,26 @@ def velocity_second_order_cov(v, P_psi, w, out):
 
 
 def velocity_second_order_covariance(v_n: ArrayLike, P_psi: ArrayLike) -> Array:
-    """Covariance (3, 3) of the velocity error's second order: :func:`velocity_second_order_cov`."""
-    out = np.empty((3, 3))
-    velocity_second_order_cov(
-        np.ascontiguousarray(v_n, dtype=float).reshape(3),
-        np.ascontiguousarray(P_psi, dtype=float).reshape(3, 3), 1.0, out,
+    """Covariance (..., 3, 3) of the velocity error's second order, over leading axes.
+
+    ``v_n`` (..., 3), ``P_psi`` (..., 3, 3), broadcast against each other: the
+    ``tr(A_i P A_j P) / 2`` of :func:`velocity_second_order_cov` (the filter's per-sample
+    kernel), for a whole series at once in numpy.
+    """
+    v = np.asarray(v_n, dtype=float)
+    P = np.asarray(P_psi, dtype=float)
+    if v.shape[-1:] != (3,) or P.shape[-2:] != (3, 3):
+        raise ValueError(
+            f"velocity_second_order_covariance: v_n {v.shape} and P_psi {P.shape}, "
+            "expected (..., 3) and (..., 3, 3)"
+        )
+    eye = np.eye(3)
+    # A[..., i, a, b] = v_i delta_ab - (delta_ai v_b + v_a delta_bi) / 2
+    A = v[..., :, None, None] * eye - 0.5 * (
+        eye[:, :, None] * v[..., None, None, :] + v[..., None, :, None] * eye[:, None, :]
     )
-    return out
+    AP = np.einsum("...iac,...cb->...iab", A, P)
+    return 0.5 * np.einsum("...iab,...jba->...ij", AP, AP)
 
 
 @numba.njit(cache=True)

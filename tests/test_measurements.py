@@ -224,3 +224,23 @@ def test_velocity_second_order_covariance_is_that_of_the_exact_rotation():
     a = np.array([0.6, 0.8, 0.0])
     np.testing.assert_allclose(Q, 25.0 * s2**2 / 2 * np.outer(a, a), atol=1e-15)
     assert np.abs(ms.velocity_second_order_covariance(np.zeros(3), P_psi)).max() == 0.0
+
+
+def test_velocity_second_order_covariance_over_a_series_is_the_kernels_at_each_epoch():
+    # The numpy form (a whole series, leading axes broadcast) against the filter's numba
+    # kernel, one epoch at a time.
+    rng = np.random.default_rng(5)
+    v = rng.normal(scale=3.0, size=(4, 6, 3))
+    L = rng.normal(scale=0.05, size=(4, 6, 3, 3))
+    P = L @ np.swapaxes(L, -1, -2)
+    Q = ms.velocity_second_order_covariance(v, P)
+    assert Q.shape == (4, 6, 3, 3)
+    for i in np.ndindex(4, 6):
+        out = np.empty((3, 3))
+        ms.velocity_second_order_cov(v[i], P[i], 1.0, out)
+        np.testing.assert_allclose(Q[i], out, rtol=1e-12, atol=1e-18)
+    # one covariance for every velocity broadcasts
+    np.testing.assert_allclose(ms.velocity_second_order_covariance(v[0], P[0, 0])[2],
+                               ms.velocity_second_order_covariance(v[0, 2], P[0, 0]))
+    with pytest.raises(ValueError, match="expected"):
+        ms.velocity_second_order_covariance(np.zeros(2), np.eye(3))
