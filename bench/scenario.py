@@ -204,6 +204,13 @@ class NavConfig:
     zupt_interval_s: float = param(
         0.4, "time between ZUPTs at a standstill (0: every sample)", unit="s", ge=0.0
     )
+    zupt_settle_sigma_m_s: float = param(
+        0.0, "ZUPT sigma added at a stop's start, decaying over zupt_settle_tau_s, in "
+        "quadrature: the car settling on its springs (0: off)", unit="m/s", ge=0.0,
+    )  # fmt: skip
+    zupt_settle_tau_s: float = param(
+        0.4, "decay time of the settling ZUPT sigma", unit="s", gt=0.0
+    )
     nhc_sigma_m_s: tuple[float, float] = param(
         (0.007, 0.0055),
         "NHC sigma at the rear contact, lateral and vertical (the vertical grows with the "

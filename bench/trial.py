@@ -337,6 +337,8 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
             nhc_lever_b=tuple(odometer.REAR_CONTACT_LEVER_B),
             zupt_sigma_m_s=nav.zupt_sigma_m_s,
             zupt_interval_s=nav.zupt_interval_s,
+            zupt_settle_sigma_m_s=nav.zupt_settle_sigma_m_s,
+            zupt_settle_tau_s=nav.zupt_settle_tau_s,
             rest_noise_window_s=1.0,
             nhc_sigma_m_s=nav.nhc_sigma_m_s,
             nhc_sigma_per_speed=nav.nhc_sigma_per_speed,
@@ -405,7 +407,8 @@ def _delay_arg(text: str) -> list[float]:
 #: written by the trial and read back by ``insbench nav`` (with the filter's estimated scale
 #: factors, so that the log is re-navigated as the trial navigated it)
 VEHICLE_KEYS = (
-    "zupt_sigma_m_s", "zupt_interval_s", "zaru_interval_s", "rest_noise_window_s",
+    "zupt_sigma_m_s", "zupt_interval_s", "zupt_settle_sigma_m_s", "zupt_settle_tau_s",
+    "zaru_interval_s", "rest_noise_window_s",
     "nhc_sigma_m_s",
     "nhc_sigma_per_speed", "nhc_sigma_per_rate", "nhc_interval_s", "nhc_slip_s",
     "odo_slip_s", "estimate_scale_factors", "estimate_aid_params", "nhc_param_sigma",

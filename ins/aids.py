@@ -133,6 +133,14 @@ class AidConfig:
     #: 0.63 of a white sample's variance into one step, correlated with the next two; a few
     #: samples apart the updates see nearly the white-noise growth the filter models.
     zupt_interval_s: float = 0.0
+    #: the car settling on its springs after it stops: the ZUPT sigma is ``sqrt(zupt_sigma^2
+    #: + (zupt_settle_sigma_m_s exp(-age / zupt_settle_tau_s))^2)``, ``age`` the time since the
+    #: detected standstill began (a standstill under way at the log's first sample is taken as
+    #: settled). 0: off, the constant ``zupt_sigma_m_s``. The bench car moves by 0.2 mm/s rms
+    #: where the detector first fires, 0.14 mm/s half a second later and 0.05 mm/s once
+    #: settled (results/findings.md, "The ZUPT sigma of a settling car")
+    zupt_settle_sigma_m_s: float = 0.0
+    zupt_settle_tau_s: float = 0.4  #: its decay time, s (> 0 where the settling sigma is on)
     #: time between ZARU updates at a standstill, s (0: every sample). Neighbouring gyro
     #: samples are correlated (the low-pass, a held A/D code), and a ZARU at every sample
     #: counts the same noise several times as independent information on the gyro bias.
@@ -240,6 +248,11 @@ class AidConfig:
                 raise ValueError(f"{f.name} = {v!r}: expected finite numbers")
             if f.name not in self._SIGNED and any(x < 0 for x in nums):
                 raise ValueError(f"{f.name} = {v!r}: expected numbers >= 0")
+        if self.zupt_settle_sigma_m_s > 0.0 and not self.zupt_settle_tau_s > 0.0:
+            raise ValueError(
+                f"zupt_settle_tau_s = {self.zupt_settle_tau_s!r}: expected a decay time > 0 "
+                "with zupt_settle_sigma_m_s > 0"
+            )
 
 
 @dataclass(frozen=True)
@@ -395,6 +408,29 @@ def rest_accel_noise(
     return np.clip(q, 0.01 * q_model, q_model)
 
 
+def zupt_sigmas(t: ArrayLike, still: ArrayLike, config: AidConfig) -> Array:
+    """Per-sample ZUPT sigma (n,) m/s: ``zupt_sigma_m_s``, grown at a stop's start by the settling.
+
+    ``sqrt(s0^2 + (s1 exp(-age / tau))^2)`` with ``s0`` = ``zupt_sigma_m_s``, ``s1`` =
+    ``zupt_settle_sigma_m_s``, ``tau`` = ``zupt_settle_tau_s`` and ``age`` the time since
+    the standstill run of ``still`` (n,) that holds the sample began; a run under way at the
+    first sample is taken as settled. Off (``s1`` = 0): ``s0`` everywhere.
+    """
+    t = np.asarray(t, float)
+    still = np.asarray(still, bool).reshape(t.shape)
+    s0, s1 = float(config.zupt_sigma_m_s), float(config.zupt_settle_sigma_m_s)
+    out = np.full(t.shape, s0)
+    if s1 <= 0.0 or t.size == 0:
+        return out
+    began = still & np.r_[False, ~still[:-1]]  # a run's first sample (none at the log's start)
+    last = np.maximum.accumulate(np.where(began, np.arange(t.size), -1))
+    mask = still & (last >= 0)
+    idx = np.where(mask, last, 0)
+    age = t - t[idx]
+    settle = np.where(mask, s1 * np.exp(-age / float(config.zupt_settle_tau_s)), 0.0)
+    return np.sqrt(s0 * s0 + settle * settle)
+
+
 def build_schedule(
     aids: str | frozenset[str],
     t: ArrayLike,
@@ -446,7 +482,7 @@ def build_schedule(
         s.rest_var = rest_var
     if names & {"paper", "zupt"}:
         s.vel_flag[:] = _spaced_within_runs(still, _every(config, "zupt_interval_s", dt))
-        s.vel_sigma[:] = config.zupt_sigma_m_s
+        s.vel_sigma[:] = zupt_sigmas(t, still, config)[:, None]
         window_s = float(config.rest_noise_window_s)
         if window_s > 0.0:
             q = rest_accel_noise(accel, dt, window_s, model, missing=filled)

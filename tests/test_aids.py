@@ -838,6 +838,32 @@ def test_zupts_and_zarus_are_spaced_within_each_standstill(drive):
         )  # fmt: skip
 
 
+def test_the_settling_zupt_sigma_decays_from_each_stops_start():
+    # Analytic: a log that starts at rest (taken as settled), drives, stops twice.
+    t = np.arange(60) * 0.05
+    still = np.zeros(60, bool)
+    still[:10] = still[20:35] = still[45:] = True
+    s0, s1, tau = 1e-4, 3e-4, 0.4
+    cfg = aids.AidConfig(zupt_sigma_m_s=s0, zupt_settle_sigma_m_s=s1, zupt_settle_tau_s=tau)
+    sig = aids.zupt_sigmas(t, still, cfg)
+    expect = np.full(60, s0)
+    for a, b in ((20, 35), (45, 60)):
+        expect[a:b] = np.hypot(s0, s1 * np.exp(-(t[a:b] - t[a]) / tau))
+    np.testing.assert_allclose(sig, expect, rtol=1e-12)
+    assert sig[20] == pytest.approx(np.hypot(s0, s1)) and sig[0] == s0
+    # off by default: the constant sigma, as the schedule's ZUPTs carry it
+    plain = aids.zupt_sigmas(t, still, aids.AidConfig(zupt_sigma_m_s=s0))
+    assert np.all(plain == s0) and aids.AidConfig().zupt_settle_sigma_m_s == 0.0
+    rng = np.random.default_rng(0)
+    gyro, accel = rng.normal(0, 1e-3, (60, 3)), np.tile([0.0, 0.0, -9.81], (60, 1))
+    sch, _ = aids.build_schedule("zupt", t, gyro, accel, MODEL, standstill=still, config=cfg)
+    np.testing.assert_array_equal(sch.vel_sigma, np.repeat(sig[:, None], 3, axis=1))
+    with pytest.raises(ValueError, match="zupt_settle_tau_s = 0.0: expected a decay time > 0"):
+        aids.AidConfig(zupt_settle_sigma_m_s=s1, zupt_settle_tau_s=0.0)
+    with pytest.raises(ValueError, match="zupt_settle_sigma_m_s = -1.0: expected numbers >= 0"):
+        aids.AidConfig(zupt_settle_sigma_m_s=-1.0)
+
+
 def test_rest_noise_is_the_accelerometer_samples_own_variance():
     rng = np.random.default_rng(3)
     n, sd_x = 4000, 0.004

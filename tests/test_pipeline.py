@@ -179,6 +179,40 @@ def test_the_nhc_sigma_grows_in_quadrature_with_the_rocking_rate(lap_bench, lap_
         load_scenario("triangle-3-stops", ["nav.nhc_sigma_per_rate=[0.0, -1.0]"])
 
 
+def test_the_zupt_sigma_of_a_settling_car_decays_from_the_stops_start(lap_bench, lap_run):
+    """nav.zupt_settle_sigma_m_s: a stop's ZUPTs gain ``(s1 exp(-age / tau))^2`` in R.
+
+    Off by default. Up to the first ZUPT of the first stop after the start the runs are the
+    same, so that update's predicted innovation variance ``S = H P H^T + R`` differs by the
+    settling term alone, at the age the detector's standstill gives it (the log starts on
+    the move; a standstill under way at its start: tests/test_aids.py).
+    """
+    cfg = lap_bench.aux["aid_config"]
+    assert cfg.zupt_settle_sigma_m_s == 0.0  # off by default
+    s1, tau = 3e-4, 0.4
+    bench, run = _renavigated(
+        lap_bench, [f"nav.zupt_settle_sigma_m_s={s1}", f"nav.zupt_settle_tau_s={tau}"]
+    )
+    assert bench.aux["aid_config"] == dataclasses.replace(
+        cfg, zupt_settle_sigma_m_s=s1, zupt_settle_tau_s=tau
+    )
+    res0, res1 = lap_run.extras["result"], run.extras["result"]
+    z0, z1 = res0.innovations.of("velocity"), res1.innovations.of("velocity")
+    np.testing.assert_array_equal(z0.t, z1.t)  # the same ZUPTs
+    t, still = res0.solution.t, res0.standstill
+    began = np.flatnonzero(still[1:] & ~still[:-1]) + 1
+    assert began.size >= 1, "the lap has a stop after its start"
+    t_stop = t[began[0]]
+    first = np.flatnonzero(z0.t >= t_stop - 1e-9)[0]
+    assert first == 0  # the log starts on the move: this stop's is the first ZUPT
+    age = z0.t[first] - t_stop
+    assert 0.0 <= age < 1.0
+    grown = z1.sigma[first] ** 2 - z0.sigma[first] ** 2
+    np.testing.assert_allclose(grown, (s1 * np.exp(-age / tau)) ** 2, rtol=1e-9)
+    with pytest.raises(ConfigError, match="nav.zupt_settle_tau_s"):
+        load_scenario("triangle-3-stops", ["nav.zupt_settle_tau_s=0"])
+
+
 def test_estimated_aid_params_reach_the_metrics(lap_bench):
     """nav.estimate_aid_params: the NHC point's estimate, in metres, and its sigma in metrics."""
     sets = ["nav.aids=zupt+nhc", "nav.estimate_aid_params=nhc_x+nhc_slip"]
