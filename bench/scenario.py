@@ -198,18 +198,18 @@ class NavConfig:
     # (bench.odometer.constraint_stats; the reasons are in bench.trial.aiding_data), so that
     # an experiment can change them without touching the code.
     zupt_sigma_m_s: float = param(
-        0.0001, "ZUPT sigma per axis: the standing car's velocity at the stamps", unit="m/s",
+        3.5e-5, "ZUPT sigma per axis: the settled car's velocity at the stamps", unit="m/s",
         gt=0.0,
     )
     zupt_interval_s: float = param(
         0.4, "time between ZUPTs at a standstill (0: every sample)", unit="s", ge=0.0
     )
     zupt_settle_sigma_m_s: float = param(
-        0.0, "ZUPT sigma added at a stop's start, decaying over zupt_settle_tau_s, in "
+        1.5e-4, "ZUPT sigma added at a stop's start, decaying over zupt_settle_tau_s, in "
         "quadrature: the car settling on its springs (0: off)", unit="m/s", ge=0.0,
     )  # fmt: skip
     zupt_settle_tau_s: float = param(
-        0.4, "decay time of the settling ZUPT sigma", unit="s", gt=0.0
+        0.55, "decay time of the settling ZUPT sigma", unit="s", gt=0.0
     )
     nhc_sigma_m_s: tuple[float, float] = param(
         (0.007, 0.0055),

@@ -308,8 +308,16 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # The IMU channels are advanced by their delays in the pipeline (NavOptions).
         # The sigmas and spacings of the ZUPT and the NHC are the scenario's (nav.*); the
         # reasons for their defaults follow.
-        # ZUPT: where the detector fires the car stands to 0.1 mm/s rms (at the 20 Hz
-        # stamps, seeds 1-3), the sigma here, every 8th sample (0.4 s): at every 4th (0.2 s)
+        # ZUPT: the car settles on its springs after it stops. Its horizontal speed at the
+        # 20 Hz stamps (seeds 1-30, from the truth's stop) is 0.22 mm/s rms where the
+        # detector first fires (0.75-1 s), 0.14 mm/s at 1-1.5 s and 0.05-0.06 mm/s once
+        # settled; so the sigma per axis is 0.035 mm/s with 0.15 mm/s at the stop's first
+        # ZUPT, decaying over 0.55 s (nav.zupt_settle_*; with the constant 0.1 mm/s before,
+        # the velocity at rest was in its band on 0.653 / 0.672 of the epochs, seeds 1-30 /
+        # 31-60, and is on 0.740 / 0.775; the final errors the same, paired +0.003 +- 0.002
+        # and -0.001 +- 0.002 m; results/findings.md, "The ZUPT sigma of a settling car").
+        # Before the settling term: where the detector fires the car stands to 0.1 mm/s rms
+        # (at the 20 Hz stamps, seeds 1-3), every 8th sample (0.4 s): at every 4th (0.2 s)
         # the innovations were correlated (lag 1: +0.176, white within 0.016; the standing
         # INS drifts smoothly), every 8th they are white. The accelerometer noise at rest
         # is the samples' (1 s windows) as a density (ins.aids.rest_accel_noise). Taken as

@@ -124,8 +124,8 @@ class AidConfig:
 
     #: velocity of a standing car (suspension sway), m/s, 1 sigma of one ZUPT. The default
     #: is loose, for a ZUPT at every sample of an unknown vehicle; the bench car stands to
-    #: 0.1 mm/s rms where the detector fires (its settings, 0.1 mm/s every 0.4 s, are in
-    #: bench.trial.aiding_data)
+    #: 0.035 mm/s once settled and 0.15 mm/s more at a stop's first ZUPT (its settings,
+    #: every 0.4 s with the settling term below, are in bench.trial.aiding_data)
     zupt_sigma_m_s: float = 0.0015
     #: time between ZUPT updates at a standstill, s (0: every sample; the ZARU has its own,
     #: ``zaru_interval_s``). A tight ZUPT at every sample tests one step of the velocity

@@ -133,9 +133,9 @@ def test_the_scenarios_aid_sigmas_reach_the_filter(lap_bench, lap_run):
         (0.007, 0.0055), (0.0, 0.006), 0.4
     )
     base = lap_bench, lap_run
-    tight = _renavigated(lap_bench, ["nav.nhc_sigma_m_s=[0.001, 0.003]", "nav.zupt_sigma_m_s=5e-5"])
+    tight = _renavigated(lap_bench, ["nav.nhc_sigma_m_s=[0.001, 0.003]", "nav.zupt_sigma_m_s=1e-5"])
     assert tight[0].aux["aid_config"] == dataclasses.replace(
-        cfg, nhc_sigma_m_s=(0.001, 0.003), zupt_sigma_m_s=5e-5
+        cfg, nhc_sigma_m_s=(0.001, 0.003), zupt_sigma_m_s=1e-5
     )
     spaced = _renavigated(lap_bench, ["nav.nhc_interval_s=0.8", "nav.zupt_interval_s=0.8"])
     counts = []
@@ -182,21 +182,19 @@ def test_the_nhc_sigma_grows_in_quadrature_with_the_rocking_rate(lap_bench, lap_
 def test_the_zupt_sigma_of_a_settling_car_decays_from_the_stops_start(lap_bench, lap_run):
     """nav.zupt_settle_sigma_m_s: a stop's ZUPTs gain ``(s1 exp(-age / tau))^2`` in R.
 
-    Off by default. Up to the first ZUPT of the first stop after the start the runs are the
-    same, so that update's predicted innovation variance ``S = H P H^T + R`` differs by the
-    settling term alone, at the age the detector's standstill gives it (the log starts on
-    the move; a standstill under way at its start: tests/test_aids.py).
+    On by default (the bench car's settling). Up to the first ZUPT of the first stop the
+    runs with and without it are the same, so that update's predicted innovation variance
+    ``S = H P H^T + R`` differs by the settling term alone, at the age the detector's
+    standstill gives it (the log starts on the move; a standstill under way at its start:
+    tests/test_aids.py).
     """
     cfg = lap_bench.aux["aid_config"]
-    assert cfg.zupt_settle_sigma_m_s == 0.0  # off by default
-    s1, tau = 3e-4, 0.4
-    bench, run = _renavigated(
-        lap_bench, [f"nav.zupt_settle_sigma_m_s={s1}", f"nav.zupt_settle_tau_s={tau}"]
-    )
-    assert bench.aux["aid_config"] == dataclasses.replace(
-        cfg, zupt_settle_sigma_m_s=s1, zupt_settle_tau_s=tau
-    )
-    res0, res1 = lap_run.extras["result"], run.extras["result"]
+    nav = lap_bench.scenario.nav
+    s1, tau = nav.zupt_settle_sigma_m_s, nav.zupt_settle_tau_s
+    assert (cfg.zupt_settle_sigma_m_s, cfg.zupt_settle_tau_s) == (s1, tau) == (1.5e-4, 0.55)
+    bench, off = _renavigated(lap_bench, ["nav.zupt_settle_sigma_m_s=0"])
+    assert bench.aux["aid_config"] == dataclasses.replace(cfg, zupt_settle_sigma_m_s=0.0)
+    res0, res1 = off.extras["result"], lap_run.extras["result"]
     z0, z1 = res0.innovations.of("velocity"), res1.innovations.of("velocity")
     np.testing.assert_array_equal(z0.t, z1.t)  # the same ZUPTs
     t, still = res0.solution.t, res0.standstill
