@@ -13,12 +13,15 @@ aid set (:func:`bench.montecarlo.run_mc`), shared by all tests of the module:
 
 Parts that the filter does not meet yet are marked ``xfail(strict=True)``: they turn into
 failures (to be unmarked) as soon as they pass. Measured (30 seeds, 95 % band, MuJoCo 4.2.0):
-NEES means 2.87 / 2.49 / 2.69 (position, velocity, attitude; 3 expected), 94 / 76 / 99 % of
-the epochs in band; NIS means ZUPT 2.91 (3), ZARU 2.84 (3), NHC 1.23 (2), odometer 1.09 (1),
-92 / 94 / 35 / 93 % in band (this module's 99 % band: velocity NEES 90.5 %, NIS ZUPT 98,
-NHC 52, odometer 98 %). The velocity passes this module's band since the A/D's rest offsets
-are parameters of each standstill (``ins.errorstate``, "Rest offset"; before, a change of
-the bias at every start and stop: 95 / 75 / 100 % in the 95 % band, 88 % at 99 %).
+NEES means 2.87 / 2.56 / 2.69 (position, velocity, attitude; 3 expected), 94 / 79 / 99 % of
+the epochs in band; NIS means ZUPT 2.96 (3), ZARU 2.84 (3), NHC 1.23 (2), odometer 1.09 (1),
+92 / 94 / 35 / 93 % in band (this module's 99 % band: velocity NEES 92.7 %, NIS ZUPT 98,
+NHC 52, odometer 98 %). Since the ZUPT's sigma follows the car settling after it stops
+(``ins.aids.zupt_sigmas``) the velocity reads 79 % instead of 76 % (99 %: 92.7 against
+90.5 %), at rest 74 % instead of 65 %. The velocity passes this module's band since the
+A/D's rest offsets are parameters of each standstill (``ins.errorstate``, "Rest offset";
+before, a change of the bias at every start and stop: 95 / 75 / 100 % in the 95 % band,
+88 % at 99 %).
 With the odometer's speeds as white noise (before its tick rounding became a state,
 ``AidConfig.odo_noise``) the velocity read 64 % (99 %: 78 %) and the ZUPT
 88 %; before the ZARU carried its noise's covariance with the attitude
