@@ -211,6 +211,10 @@ class NavConfig:
     zupt_settle_tau_s: float = param(
         0.55, "decay time of the settling ZUPT sigma", unit="s", gt=0.0
     )
+    detector_window_s: float = param(
+        1.0, "the standstill detector's centred window (ZUPT, ZARU, the rest noise and "
+        "offsets): shorter calls a stop sooner after the car stops", unit="s", gt=0.0,
+    )  # fmt: skip
     nhc_sigma_m_s: tuple[float, float] = param(
         (0.007, 0.0055),
         "NHC sigma at the rear contact, lateral and vertical (the vertical grows with the "

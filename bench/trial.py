@@ -347,6 +347,7 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
             zupt_interval_s=nav.zupt_interval_s,
             zupt_settle_sigma_m_s=nav.zupt_settle_sigma_m_s,
             zupt_settle_tau_s=nav.zupt_settle_tau_s,
+            detector_window_s=nav.detector_window_s,
             rest_noise_window_s=1.0,
             nhc_sigma_m_s=nav.nhc_sigma_m_s,
             nhc_sigma_per_speed=nav.nhc_sigma_per_speed,
@@ -416,7 +417,7 @@ def _delay_arg(text: str) -> list[float]:
 #: factors, so that the log is re-navigated as the trial navigated it)
 VEHICLE_KEYS = (
     "zupt_sigma_m_s", "zupt_interval_s", "zupt_settle_sigma_m_s", "zupt_settle_tau_s",
-    "zaru_interval_s", "rest_noise_window_s",
+    "detector_window_s", "zaru_interval_s", "rest_noise_window_s",
     "nhc_sigma_m_s",
     "nhc_sigma_per_speed", "nhc_sigma_per_rate", "nhc_interval_s", "nhc_slip_s",
     "odo_slip_s", "estimate_scale_factors", "estimate_aid_params", "nhc_param_sigma",

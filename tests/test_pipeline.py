@@ -211,6 +211,30 @@ def test_the_zupt_sigma_of_a_settling_car_decays_from_the_stops_start(lap_bench,
         load_scenario("triangle-3-stops", ["nav.zupt_settle_tau_s=0"])
 
 
+def test_a_shorter_detector_window_calls_each_stop_sooner_and_its_end_later(lap_bench, lap_run):
+    """nav.detector_window_s: the centred window's half-width is how far inside each stop
+    the detected standstill begins and ends; a 0.5 s window instead of 1 s moves both edges
+    out by about 0.25 s, at every stop, and the schedule's ZUPTs follow."""
+    cfg = lap_bench.aux["aid_config"]
+    assert cfg.detector_window_s == lap_bench.scenario.nav.detector_window_s == 1.0
+    bench, run = _renavigated(lap_bench, ["nav.detector_window_s=0.5"])
+    assert bench.aux["aid_config"] == dataclasses.replace(cfg, detector_window_s=0.5)
+    edges = []
+    for r in (lap_run.extras["result"], run.extras["result"]):
+        t, st = r.solution.t, r.standstill
+        edges.append((t[np.flatnonzero(st[1:] & ~st[:-1]) + 1],
+                      t[np.flatnonzero(~st[1:] & st[:-1]) + 1]))  # fmt: skip
+    (b1, e1), (b05, e05) = edges
+    assert b1.size == b05.size >= 3 and e1.size == e05.size
+    assert np.all((b1 - b05 > 0.1) & (b1 - b05 < 0.4)), b1 - b05
+    assert np.all((e05 - e1 > 0.1) & (e05 - e1 < 0.4)), e05 - e1
+    z1 = lap_run.extras["result"].innovations.of("velocity")
+    z05 = run.extras["result"].innovations.of("velocity")
+    assert z05.t[0] < z1.t[0] and z05.t.size > z1.t.size
+    with pytest.raises(ConfigError, match="nav.detector_window_s"):
+        load_scenario("triangle-3-stops", ["nav.detector_window_s=0"])
+
+
 def test_estimated_aid_params_reach_the_metrics(lap_bench):
     """nav.estimate_aid_params: the NHC point's estimate, in metres, and its sigma in metrics."""
     sets = ["nav.aids=zupt+nhc", "nav.estimate_aid_params=nhc_x+nhc_slip"]
