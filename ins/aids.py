@@ -420,15 +420,14 @@ def zupt_sigmas(t: ArrayLike, still: ArrayLike, config: AidConfig) -> Array:
     still = np.asarray(still, bool).reshape(t.shape)
     s0, s1 = float(config.zupt_sigma_m_s), float(config.zupt_settle_sigma_m_s)
     out = np.full(t.shape, s0)
-    if s1 <= 0.0 or t.size == 0:
+    if s1 <= 0.0:
         return out
-    began = still & np.r_[False, ~still[:-1]]  # a run's first sample (none at the log's start)
-    last = np.maximum.accumulate(np.where(began, np.arange(t.size), -1))
-    mask = still & (last >= 0)
-    idx = np.where(mask, last, 0)
-    age = t - t[idx]
-    settle = np.where(mask, s1 * np.exp(-age / float(config.zupt_settle_tau_s)), 0.0)
-    return np.sqrt(s0 * s0 + settle * settle)
+    tau = float(config.zupt_settle_tau_s)
+    for a, b in runs(still):
+        if a > 0:  # a run under way at the log's start is taken as settled
+            settle = s1 * np.exp(-(t[a:b] - t[a]) / tau)
+            out[a:b] = np.sqrt(s0 * s0 + settle * settle)
+    return out
 
 
 def build_schedule(
