@@ -318,6 +318,36 @@ def band_fraction(values: np.ndarray, dof: int, runs: int, p: float = 0.95) -> f
     return float(np.mean((v >= lo) & (v <= hi)))
 
 
+#: coverage of the mean NEES/NIS's interval over the seeds (:func:`mean_interval`)
+MEAN_LEVEL = 0.95
+
+
+def mean_interval(per_run: np.ndarray, level: float = MEAN_LEVEL) -> tuple[float, float] | None:
+    """Student-t interval (lo, hi) of the mean NEES/NIS from each run's own mean (runs, epochs).
+
+    The runs are independent draws (one seed each) and the epochs of one run are not: a
+    run's constant errors (scale factors, misalignments, the heading's first draw) keep its
+    NEES high or low at every epoch. So the mean's uncertainty is that of the mean of the
+    runs' own means, ``t(level, runs - 1) s / sqrt(runs)`` with their standard deviation
+    ``s``: an interval that excludes the degrees of freedom says the filter's covariance is
+    off beyond the draw of these seeds; one that holds them, that another draw could sit on
+    either side. (A bootstrap of the band fraction itself is biased low: each resample's
+    average scatters about the observed one as that scatters about the truth, twice the
+    variance against the band.) None for fewer than two runs.
+    """
+    from scipy.stats import t as student_t
+
+    v = np.asarray(per_run, float)
+    if v.ndim != 2 or v.shape[1] < 1:
+        raise ValueError(f"per_run: shape {v.shape}, expected (runs, epochs), epochs >= 1")
+    runs = v.shape[0]
+    if runs < 2:
+        return None
+    m = v.mean(axis=1)
+    half = float(student_t.ppf(0.5 + level / 2.0, runs - 1) * m.std(ddof=1) / np.sqrt(runs))
+    return float(m.mean()) - half, float(m.mean()) + half
+
+
 def nis_epochs(
     per: Sequence[dict[str, Any]], per_spacing: int = 4
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -333,9 +363,17 @@ def nis_epochs(
     the first update of one run's stop with the last of another's wherever their counts
     differ, and a trend within the stops would average away.
     """
+    grid, vals = nis_epoch_values(per, per_spacing)
+    return grid, vals.mean(axis=0) if vals.size else np.zeros(0)
+
+
+def nis_epoch_values(
+    per: Sequence[dict[str, Any]], per_spacing: int = 4
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`nis_epochs` before the average: times (e,) s and each run's NIS (runs, e)."""
     ts = [np.asarray(x["t"], float) for x in per]
     if not ts or any(t.size == 0 for t in ts):
-        return np.zeros(0), np.zeros(0)
+        return np.zeros(0), np.zeros((len(ts), 0))
     gaps = np.concatenate([np.diff(t) for t in ts])
     gaps = gaps[gaps > 0]
     width = float(np.median(gaps)) if gaps.size else 1.0
@@ -350,7 +388,7 @@ def nis_epochs(
         jc = np.maximum(j, 0)
         ok &= (j >= 0) & (grid - t[jc] < width - tol)
         vals[i] = np.abs(np.asarray(x["nis"], float))[jc]
-    return grid[ok], vals[:, ok].mean(axis=0)
+    return grid[ok], vals[:, ok]
 
 
 #: names of :func:`speed_regimes`' epoch classes
@@ -376,9 +414,10 @@ def speed_regimes(nees: list[dict[str, Any]], n: int) -> dict[str, np.ndarray] |
 def axis_summary(nees: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
     """Per axis (:data:`AXIS_SERIES`) over the runs' ``nees`` series: where the error lies.
 
-    For each axis the mean of the run-averaged ``e^2 / P`` over all epochs and over each
-    of :func:`speed_regimes`' classes (``moving``, ``rest``, ``between``: None where a class
-    has no epoch), each 1 for a consistent filter, and the share of epochs inside the
+    For each axis the mean of the run-averaged ``e^2 / P`` over all epochs (with its
+    interval over the runs, :func:`mean_interval`) and over each of :func:`speed_regimes`'
+    classes (``moving``, ``rest``, ``between``: None where a class has no epoch), each 1 for
+    a consistent filter, and the share of epochs inside the
     two-sided band (1 dof). Empty when a run lacks them (results from before they were
     recorded).
     """
@@ -394,9 +433,11 @@ def axis_summary(nees: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
 
     out: dict[str, Any] = {}
     for name in AXIS_SERIES:
-        avg = np.mean([r[name][:n] for r in nees], axis=0)
+        per_run = np.array([r[name][:n] for r in nees])
+        avg = per_run.mean(axis=0)
         out[name] = {
             "mean": float(np.mean(avg)),
+            "mean_interval": mean_interval(per_run),
             **{r: mean(avg, regimes[r]) for r in REGIMES},
             "band_fraction": band_fraction(avg, 1, len(nees), p),
         }
@@ -493,6 +534,9 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
     seeds (``ins.aids.lag1_correlation``), where the runs recorded it, and for a type of more
     than one component ``components`` (:func:`component_summary`).
 
+    Each mean of the blocks and the NIS types comes with ``mean_interval``, its interval
+    over the seeds (:func:`mean_interval`).
+
     ``paired`` holds :func:`paired_differences` of the final error and of the 2drms.
     """
     from ins.aids import lag1_correlation
@@ -514,9 +558,11 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
             regimes = speed_regimes([r["aids"][aids]["nees"] for r in results], n) or {}
             cons: dict[str, Any] = {}
             for block in (*BLOCKS, VELOCITY_RC):
-                avg = np.mean([r["aids"][aids]["nees"][block][:n] for r in results], axis=0)
+                per_run = np.array([r["aids"][aids]["nees"][block][:n] for r in results])
+                avg = per_run.mean(axis=0)
                 cons[block] = {"mean": float(np.mean(avg)),
-                               "band_fraction": band_fraction(avg, 3, len(results), p)}
+                               "band_fraction": band_fraction(avg, 3, len(results), p),
+                               "mean_interval": mean_interval(per_run)}
                 for name, m in regimes.items():  # the same share, epochs split by speed
                     cons[block][f"band_fraction_{name}"] = (
                         band_fraction(avg[m], 3, len(results), p) if m.any() else None
@@ -524,12 +570,14 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
             nis_runs = [r["aids"][aids]["nis"] for r in results]
             for name in nis_runs[0]:
                 per = [x[name] for x in nis_runs if name in x]
-                _, vals = nis_epochs(per)
+                _, per_run = nis_epoch_values(per)
+                vals = per_run.mean(axis=0) if per_run.size else np.zeros(0)
                 dim = per[0]["dim"]
                 cons[f"nis_{name}"] = {
                     "mean": float(np.mean(vals)) if vals.size else None, "dim": dim,
                     "epochs": int(vals.size),
                     "band_fraction": band_fraction(vals, dim, len(per), p) if vals.size else None,
+                    "mean_interval": mean_interval(per_run) if vals.size else None,
                 }  # fmt: skip
                 if all("lag1" in x for x in per):  # whiteness, pooled over the seeds
                     cons[f"nis_{name}"]["lag1"] = lag1_correlation([x["lag1"] for x in per], p)

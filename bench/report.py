@@ -52,6 +52,7 @@ def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
     types' also their innovations' lag-1 correlation, where recorded), then the per-axis
     table; empty when the runs recorded no NEES.
     """
+    from bench.montecarlo import MEAN_LEVEL as level
     from bench.montecarlo import REGIMES
 
     c = summ.get("consistency")
@@ -65,8 +66,12 @@ def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
         f"seeds, and its {100 * p:g} % limit for white ones (ins.aids.lag1_correlation). A NIS",
         "epoch is a time at which every seed has a fresh update of the type",
         "(bench.montecarlo.nis_epochs), so each average is over the seeds at the same time.",
+        f"In brackets: the mean's {100 * level:g} % interval over the seeds, from each seed's own",
+        "mean (bench.montecarlo.mean_interval): one that excludes the expected value says the",
+        "filter's covariance is off beyond the draw of these seeds.",
         "",
-        "| quantity | mean (expected: dof) | epochs inside the band | moving | at rest | between "
+        "| quantity | mean (expected: dof; seed interval) | epochs inside the band | moving "
+        "| at rest | between "
         "| lag-1 correlation (white: within) |",
         "|---|---|---|---|---|---|---|",
     ]
@@ -77,7 +82,7 @@ def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
             f"{w['correlation']:+.3f} (+-{w['bound']:.3f})"
         )
         lines.append(
-            f"| {k} | {_fmt(v['mean'], 2)} | {_fmt(v['band_fraction'], 3)} | {split} | {white} |"
+            f"| {k} | {_mean(v)} | {_fmt(v['band_fraction'], 3)} | {split} | {white} |"
         )
     comp = [(k, v["components"]) for k, v in c.items() if v.get("components")]
     if comp:
@@ -86,6 +91,13 @@ def consistency_table(summ: dict[str, Any], p: float = 0.95) -> list[str]:
     if ax:
         lines += ["", *axis_table(ax)]
     return lines
+
+
+def _mean(v: dict[str, Any]) -> str:
+    """Format a mean NEES/NIS with its seed interval where recorded: ``2.56 (2.31-2.81)``."""
+    ci = v.get("mean_interval")
+    m = _fmt(v.get("mean"), 2)
+    return m if not ci else f"{m} ({ci[0]:.2f}-{ci[1]:.2f})"
 
 
 def component_table(comp: list[tuple[str, dict[str, Any]]]) -> list[str]:
@@ -122,15 +134,14 @@ def axis_table(ax: dict[str, Any]) -> list[str]:
         f"{REST_SPEED_M_S * 1e3:g} mm/s on every seed; between (starting, stopping): the other "
         f"{ep['all'] - ep['moving'] - ep['rest']}.",
         "",
-        "| axis | all epochs | moving | at rest | between | epochs inside the band (1 dof) |",
+        "| axis | all epochs (seed interval) | moving | at rest | between "
+        "| epochs inside the band (1 dof) |",
         "|---|---|---|---|---|---|",
     ]
     for k in AXIS_SERIES:
         v = ax[k]
         split = " | ".join(_fmt(v.get(r), 2) for r in REGIMES)  # as consistency_table's
-        lines.append(
-            f"| {k} | {_fmt(v['mean'], 2)} | {split} | {_fmt(v['band_fraction'], 3)} |"
-        )
+        lines.append(f"| {k} | {_mean(v)} | {split} | {_fmt(v['band_fraction'], 3)} |")
     return lines
 
 

@@ -131,6 +131,8 @@ def test_axis_summary_splits_moving_rest_and_between_epochs():
     s = axis_summary(runs)
     assert s["epochs"] == {"all": 6, "moving": 3, "rest": 2, "between": 1}
     assert s["position_along"]["mean"] == pytest.approx(1.0)
+    # run means 0.5 and 1.5: 1 +- t(0.975, 1) * sd 0.707 / sqrt(2), Student's at one dof
+    assert s["position_along"]["mean_interval"] == pytest.approx((1 - 6.3531, 1 + 6.3531), abs=1e-3)
     assert s["velocity_across"]["moving"] == pytest.approx(5.0)
     assert s["velocity_across"]["rest"] == pytest.approx(5.0)
     down = s["velocity_down"]  # the classes' means, weighted by their counts, are the mean
@@ -310,3 +312,75 @@ def test_the_metrics_of_a_series_are_each_epochs_metrics():
     # the block NEES through a solve, against the explicit inverse
     want = [e[k, 3:6] @ np.linalg.inv(P[k, 3:6, 3:6]) @ e[k, 3:6] for k in range(m)]
     assert normalised_squares(e[:, 3:6], P[:, 3:6, 3:6]) == pytest.approx(want, rel=1e-10)
+
+
+
+def _persistent_runs(rng, runs=30, epochs=400, spread=0.3, dof=3):
+    """NEES series (runs, epochs) of a consistent filter whose runs keep their own level.
+
+    chi-square noise times a constant factor per run of mean 1 (lognormal), as a run's
+    constant errors hold its NEES up or down at every epoch.
+    """
+    scale = np.exp(spread * rng.standard_normal(runs) - spread**2 / 2)
+    return scale[:, None] * rng.chisquare(dof, size=(runs, epochs))
+
+
+def test_the_mean_interval_is_students_over_the_runs_own_means():
+    from scipy.stats import ttest_1samp
+
+    from bench.montecarlo import mean_interval
+
+    per_run = _persistent_runs(np.random.default_rng(11))
+    lo, hi = mean_interval(per_run)
+    ref = ttest_1samp(per_run.mean(axis=1), 3.0).confidence_interval(0.95)  # the oracle
+    assert (lo, hi) == pytest.approx((ref.low, ref.high), rel=1e-12)
+    assert lo < per_run.mean() < hi
+    assert mean_interval(per_run[:1]) is None  # one run: no spread to measure
+    with pytest.raises(ValueError, match="per_run: shape"):
+        mean_interval(per_run[0])
+
+
+def test_the_mean_interval_covers_the_dof_of_a_consistent_filter_at_its_level():
+    """Seeded Monte Carlo: 400 sets of 30 runs of a consistent filter, epochs correlated.
+
+    The interval from the runs' own means holds 3 on 0.95 of the sets (binomial sd 0.011);
+    one that took the 12,000 epochs as independent would be far too narrow and cover 3 far
+    less often, which is why the runs are the unit.
+    """
+    from bench.montecarlo import mean_interval
+
+    rng = np.random.default_rng(2026)
+    hits, naive = 0, 0
+    for _ in range(400):
+        per_run = _persistent_runs(rng, epochs=100)
+        lo, hi = mean_interval(per_run)
+        hits += lo <= 3.0 <= hi
+        half = 1.96 * per_run.std(ddof=1) / np.sqrt(per_run.size)  # epochs as independent
+        naive += abs(per_run.mean() - 3.0) <= half
+    assert 0.92 <= hits / 400 <= 0.98
+    assert naive / 400 < 0.6
+
+
+def test_the_summary_gives_every_mean_its_seed_interval_and_the_report_shows_it():
+    from bench.montecarlo import BLOCKS, VELOCITY_RC, summarise
+    from bench.report import consistency_table
+
+    rng = np.random.default_rng(8)
+    results = []
+    for seed in range(1, 11):
+        k = np.exp(0.4 * rng.standard_normal())  # this run's NEES scale at every epoch
+        nees = {b: list(k * rng.chisquare(3, 50)) for b in (*BLOCKS, VELOCITY_RC)}
+        nees["t"] = list(range(50))
+        nis = {"nhc": {"t": list(np.arange(40) * 0.4), "nis": list(k * rng.chisquare(2, 40)),
+                       "dim": 2}}  # fmt: skip
+        results.append({"seed": seed, "aids": {"zupt": {
+            "metrics": {"final_error_m": 1.0}, "nees": nees, "nis": nis}}})  # fmt: skip
+    cons = summarise(results)["aids"]["zupt"]["consistency"]
+    for name in (*BLOCKS, VELOCITY_RC, "nis_nhc"):
+        lo, hi = cons[name]["mean_interval"]
+        assert lo < cons[name]["mean"] < hi, name
+        assert hi - lo > 0.2 * cons[name]["mean"], name  # the runs' own levels: wide
+    v = cons["velocity"]
+    row = next(ln for ln in consistency_table({"consistency": cons}) if ln.startswith("| velocity"))
+    ci = v["mean_interval"]
+    assert row.startswith(f"| velocity | {v['mean']:.2f} ({ci[0]:.2f}-{ci[1]:.2f}) | ")
