@@ -336,6 +336,13 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # gave zupt+nhc+odo a median final error of 1.47 / 1.41 / 1.38 m (NHC NIS 1.05 /
         # 1.11 / 1.18 of 2); below 0.007 the zupt+nhc run turns overconfident (0.005:
         # position NEES in band 0.75, final error 2.37 m on seeds 1-30).
+        # NHC where the wheels stand (the odometer's zero runs) and the detector has not yet
+        # called the stop (its centred window: 0.7-1 s after it) or has ended it before the
+        # car moves: 1 mm/s lateral, the body rocking on its springs (1.1 mm/s rms across at
+        # the IMU in the first half second, seeds 1-10) instead of the moving 7 mm/s. Seeds
+        # 1-30 / 31-60, zupt+nhc+odo: velocity in band .786 / .883 -> .801 / .905 (at rest
+        # .740 / .775 -> .784 / .819), paired final +0.001 +- 0.010 / -0.007 +- 0.006 m
+        # (results/findings.md, "The NHC where the wheels stand").
         # The NHC slip: the rear contact's lateral velocity per omega_z v_x
         # (constraint_stats fits -0.011 s); the odometer slip: the driven rear wheels'
         # extra speed per forward acceleration against the IMU's velocity path, with the
@@ -353,6 +360,7 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
             nhc_sigma_per_speed=nav.nhc_sigma_per_speed,
             nhc_sigma_per_rate=nav.nhc_sigma_per_rate,
             nhc_interval_s=nav.nhc_interval_s,
+            nhc_stopped_sigma_m_s=nav.nhc_stopped_sigma_m_s,
             nhc_slip_s=-0.011,
             odo_slip_s=0.0029,
             estimate_scale_factors=nav.estimate_scale_factors,
@@ -419,7 +427,8 @@ VEHICLE_KEYS = (
     "zupt_sigma_m_s", "zupt_interval_s", "zupt_settle_sigma_m_s", "zupt_settle_tau_s",
     "detector_window_s", "zaru_interval_s", "rest_noise_window_s",
     "nhc_sigma_m_s",
-    "nhc_sigma_per_speed", "nhc_sigma_per_rate", "nhc_interval_s", "nhc_slip_s",
+    "nhc_sigma_per_speed", "nhc_sigma_per_rate", "nhc_interval_s", "nhc_stopped_sigma_m_s",
+    "nhc_slip_s",
     "odo_slip_s", "estimate_scale_factors", "estimate_aid_params", "nhc_param_sigma",
     "odo_param_sigma", "second_order", "odo_noise", "odo_roll_sigma", "odo_roll_tau_s",
 )  # fmt: skip

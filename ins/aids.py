@@ -174,6 +174,14 @@ class AidConfig:
     #: slip is then part of the lateral sigma above)
     nhc_slip_s: float = 0.0
     nhc_lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: IMU to rear-axle centre, m
+    #: lateral NHC sigma where the wheels stand but no standstill is detected, m/s (0: the
+    #: moving sigma there too). Needs the odometer: its zero readings amid ``odo_zero_run``
+    #: of them say the wheels stand, before the detector's window calls a stop and after it
+    #: ends one while the car has not yet moved. A wheel that stands does not slip, and the
+    #: moving sigma's IMU errors (scale factors times the turn, vibration) are gone; what is
+    #: left is the body rocking on its springs (the bench car at the IMU, seeds 1-10: 1.1
+    #: mm/s rms across in the first half second after a stop, 0.26 mm/s in the next).
+    nhc_stopped_sigma_m_s: float = 0.0
     #: time between NHC updates, s (0: every sample off a standstill). Bounce and slip are
     #: correlated over 0.1-0.15 s: applied every sample their sigma must be the white
     #: equivalent and the NIS comes out small; applied farther apart than that, the updates
@@ -430,6 +438,27 @@ def zupt_sigmas(t: ArrayLike, still: ArrayLike, config: AidConfig) -> Array:
     return out
 
 
+def wheels_standing(t: ArrayLike, t_odo: ArrayLike, zero: ArrayLike) -> NDArray[np.bool_]:
+    """Mask (n,) of the samples ``t`` whose latest odometer reading is a standing wheel's.
+
+    ``t_odo`` (m,) the readings' times (increasing, on the samples' clock), ``zero`` (m,)
+    bool: the reading is a zero amid zero readings (:func:`zero_runs`). A sample holds its
+    latest reading at or before it for one reading interval (the readings' median spacing;
+    a lone reading, its own sample only), so an odometer outage marks nothing.
+    """
+    t = np.asarray(t, float)
+    to = np.asarray(t_odo, float).reshape(-1)
+    z = np.asarray(zero, bool).reshape(to.shape)
+    if t.size == 0 or to.size == 0:
+        return np.zeros(t.size, bool)
+    hold = float(np.median(np.diff(to))) if to.size > 1 else 0.0
+    tol = 1e-9 * max(1.0, float(np.max(np.abs(t))))
+    i = np.searchsorted(to, t + tol, side="right") - 1
+    ic = np.maximum(i, 0)
+    age = t - to[ic]
+    return (i >= 0) & z[ic] & ((age < hold - tol) | (np.abs(age) <= tol))
+
+
 def build_schedule(
     aids: str | frozenset[str],
     t: ArrayLike,
@@ -516,6 +545,9 @@ def build_schedule(
         # sigma would be far too large (NIS 0.05 of 1 at the stops). So is one amid zero
         # readings off a standstill (AidConfig.odo_zero_run).
         s.odo_flag = s.odo_flag & ~(still & (s.odo_z == 0.0))
+        if "nhc" in names and config.nhc_stopped_sigma_m_s > 0.0:
+            standing = wheels_standing(t, t[j], creep[kept])
+            s.nhc_lat_sigma[standing & ~still] = float(config.nhc_stopped_sigma_m_s)
         s.odo_sigma[j] = np.broadcast_to(np.asarray(odometer.sigma, float), kept.shape)[kept]
         s.odo_lever = np.asarray(odometer.lever_b, float)
         s.odo_mean = np.array([float(config.odo_interval_mean)])

@@ -753,7 +753,7 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
     q_a, q_g, q_ba, tau_g, var_bg, hold_var,
     vel_flag, vel_z, vel_sigma, zupt_oc, still_q_a, zaru_flag, zaru_sigma, rest_change,
     rest_var,
-    nhc_flag, nhc_z, nhc_sigma, nhc_sigma_speed, nhc_sigma_rate, nhc_lever, nhc_slip,
+    nhc_flag, nhc_z, nhc_lat_sigma, nhc_sigma, nhc_sigma_speed, nhc_sigma_rate, nhc_lever, nhc_slip,
     gyro_sigma,
     odo_flag, odo_z, odo_sigma, odo_lever, odo_mean, odo_scale, odo_slip, odo_dt, odo_chain,
     odo_tick, odo_roll, second_order,
@@ -1015,6 +1015,8 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 if nhc_sigma_rate[i] > 0.0:  # roll (lateral), pitch (vertical) on the springs
                     rock = nhc_sigma_rate[i] * w[i]
                     s2[i] = math.sqrt(s2[i] * s2[i] + rock * rock)
+            if nhc_lat_sigma[k] > 0.0:  # the wheels stand: no slip, the body's rocking
+                s2[0] = nhc_lat_sigma[k]
             lev_nhc[0] = nhc_lever[0] + c_hat[NHC_POINT]
             lev_nhc[1] = nhc_lever[1]
             lev_nhc[2] = nhc_lever[2]

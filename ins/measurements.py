@@ -545,6 +545,8 @@ class Schedule:
     ``zupt_oc`` (1,) > 0 when the velocity measurement is the observability-constrained ZUPT
     (:func:`zupt_model`; zero: the paper's ``H = [0 I 0]``),
     ``nhc_z`` (n, 2) m/s the body lateral and vertical velocity (zeros: the constraint),
+    ``nhc_lat_sigma`` (n,) m/s the lateral NHC sigma where > 0 (the wheels stand off a
+    detected standstill: ``ins.aids.AidConfig.nhc_stopped_sigma_m_s``), else the moving one,
     ``odo_z``/``odo_sigma`` (n,) m/s, ``gnss_lla`` (n, 3) rad, rad, m and ``gnss_sigma``
     (n, 3) m NED. Constant per type: ``zaru_sigma`` (3,) rad/s, ``nhc_sigma`` (2,) m/s
     and ``nhc_sigma_speed`` (2,) its growth per m/s of forward speed, ``nhc_sigma_rate`` (2,)
@@ -587,6 +589,7 @@ class Schedule:
     rest_var: Array = _FILLED
     nhc_flag: Array = _FILLED
     nhc_z: Array = _FILLED
+    nhc_lat_sigma: Array = _FILLED
     nhc_sigma: Array = _FILLED
     nhc_sigma_speed: Array = _FILLED
     nhc_sigma_rate: Array = _FILLED
@@ -621,7 +624,7 @@ class Schedule:
     _PER_SAMPLE = {
         "vel_flag": (), "vel_z": (3,), "vel_sigma": (3,), "still_q_a": (3,), "zaru_flag": (),
         "rest_change": (),
-        "nhc_flag": (), "nhc_z": (2,),
+        "nhc_flag": (), "nhc_z": (2,), "nhc_lat_sigma": (),
         "odo_flag": (), "odo_z": (), "odo_sigma": (), "odo_dt": (), "odo_chain": (),
         "gnss_flag": (), "gnss_lla": (3,),
         "gnss_sigma": (3,), "mark_flag": (),
@@ -680,8 +683,8 @@ class Schedule:
         return (
             self.vel_flag, self.vel_z, self.vel_sigma, self.zupt_oc, self.still_q_a,
             self.zaru_flag, self.zaru_sigma, self.rest_change, self.rest_var,
-            self.nhc_flag, self.nhc_z, self.nhc_sigma, self.nhc_sigma_speed, self.nhc_sigma_rate,
-            self.nhc_lever, self.nhc_slip,
+            self.nhc_flag, self.nhc_z, self.nhc_lat_sigma, self.nhc_sigma, self.nhc_sigma_speed,
+            self.nhc_sigma_rate, self.nhc_lever, self.nhc_slip,
             self.gyro_sigma, self.odo_flag, self.odo_z,
             self.odo_sigma, self.odo_lever, self.odo_mean, self.odo_scale, self.odo_slip,
             self.odo_dt, self.odo_chain, self.odo_tick, self.odo_roll, self.second_order,

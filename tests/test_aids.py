@@ -864,6 +864,41 @@ def test_the_settling_zupt_sigma_decays_from_each_stops_start():
         aids.AidConfig(zupt_settle_sigma_m_s=-1.0)
 
 
+def test_the_nhc_takes_its_stopped_sigma_where_the_wheels_stand_off_a_standstill():
+    # Analytic: 80 samples at 20 Hz; the wheels read zero over readings 20-59 (zero_runs of
+    # 3 marks 21-58), the detector calls samples 30-49. The stopped sigma goes to the
+    # marked readings off the standstill, 21-29 and 50-58, and nowhere else.
+    n = 80
+    t = np.arange(n) * 0.05
+    still = np.zeros(n, bool)
+    still[30:50] = True
+    speed = np.full(n, 1.0)
+    speed[20:60] = 0.0
+    odo = aids.OdometerData(t=t, speed=speed, sigma=0.01)
+    rng = np.random.default_rng(1)
+    gyro, accel = rng.normal(0, 1e-3, (n, 3)), np.tile([0.0, 0.0, -9.81], (n, 1))
+    cfg = aids.AidConfig(nhc_stopped_sigma_m_s=1e-3)
+    s, _ = aids.build_schedule("zupt+nhc+odo", t, gyro, accel, MODEL, standstill=still,
+                               odometer=odo, config=cfg)  # fmt: skip
+    expect = np.zeros(n)
+    expect[21:30] = expect[50:59] = 1e-3
+    np.testing.assert_array_equal(s.nhc_lat_sigma, expect)
+    for off in (aids.AidConfig(), cfg):  # off by default; without the NHC, nothing to set
+        aids_set = "zupt+nhc+odo" if off is not cfg else "zupt+odo"
+        s0, _ = aids.build_schedule(aids_set, t, gyro, accel, MODEL, standstill=still,
+                                    odometer=odo, config=off)  # fmt: skip
+        assert not s0.nhc_lat_sigma.any()
+    # a sample holds its latest reading for one reading interval: a 10 Hz odometer marks
+    # both samples of its interval, and an outage after the last reading marks nothing
+    mark = aids.wheels_standing(t, t[20:60:2], np.ones(20, bool))
+    np.testing.assert_array_equal(np.flatnonzero(mark), np.arange(20, 60))
+    lone = aids.wheels_standing(t, t[[20]], [True])  # one reading: its own sample only
+    np.testing.assert_array_equal(np.flatnonzero(lone), [20])
+    assert not aids.wheels_standing(t, t[20:60], np.zeros(40, bool)).any()  # turning wheels
+    with pytest.raises(ValueError, match="nhc_stopped_sigma_m_s = -0.001: expected numbers >= 0"):
+        aids.AidConfig(nhc_stopped_sigma_m_s=-1e-3)
+
+
 def test_rest_noise_is_the_accelerometer_samples_own_variance():
     rng = np.random.default_rng(3)
     n, sd_x = 4000, 0.004
