@@ -234,8 +234,8 @@ class NavConfig:
         0.4, "time between NHC updates while moving (0: every sample)", unit="s", ge=0.0
     )
     nhc_stopped_sigma_m_s: float = param(
-        0.001, "lateral NHC sigma where the odometer says the wheels stand and no standstill "
-        "is detected (a stop's first second; 0: the moving sigma there too)", unit="m/s",
+        0.0, "lateral NHC sigma where the odometer says the wheels stand and no standstill "
+        "is detected (a stop's first second; 0: off, the moving sigma there too)", unit="m/s",
         ge=0.0,
     )  # fmt: skip
 

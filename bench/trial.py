@@ -338,11 +338,13 @@ def aiding_data(scenario: Scenario, truth: Any, seed: int, profile: Any) -> dict
         # position NEES in band 0.75, final error 2.37 m on seeds 1-30).
         # NHC where the wheels stand (the odometer's zero runs) and the detector has not yet
         # called the stop (its centred window: 0.7-1 s after it) or has ended it before the
-        # car moves: 1 mm/s lateral, the body rocking on its springs (1.1 mm/s rms across at
-        # the IMU in the first half second, seeds 1-10) instead of the moving 7 mm/s. Seeds
-        # 1-30 / 31-60, zupt+nhc+odo: velocity in band .786 / .883 -> .801 / .905 (at rest
-        # .740 / .775 -> .784 / .819), paired final +0.001 +- 0.010 / -0.007 +- 0.006 m
-        # (results/findings.md, "The NHC where the wheels stand").
+        # car moves: off by default. At 1 mm/s lateral (the body rocking on its springs, 1.1
+        # mm/s rms across at the IMU in the first half second, seeds 1-10) instead of the
+        # moving 7 mm/s, zupt+nhc+odo's velocity at rest gains on four seed sets (seeds
+        # 1-30: .740 -> .784) for a paired final error of +0.007 +- 0.005 m over 120 seeds,
+        # but its 30-seed median (1.247 m) falls behind zupt+nhc's (1.242 m), which the
+        # suite's ordering test refuses (results/findings.md, "The NHC where the wheels
+        # stand").
         # The NHC slip: the rear contact's lateral velocity per omega_z v_x
         # (constraint_stats fits -0.011 s); the odometer slip: the driven rear wheels'
         # extra speed per forward acceleration against the IMU's velocity path, with the

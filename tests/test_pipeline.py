@@ -149,10 +149,7 @@ def test_the_scenarios_aid_sigmas_reach_the_filter(lap_bench, lap_run):
         inn = run.extras["result"].innovations
         nhc, zupt = inn.of("nhc"), inn.of("velocity")
         counts.append((nhc.t.size, zupt.t.size))
-        # S >= R; where the wheels stand R is nav.nhc_stopped_sigma_m_s's (1 mm/s)
-        moving = (nhc.nis >= 0) & (_truth_speed(lap_bench, nhc.t) > 0.05)
-        assert np.all(nhc.sigma[moving, 0] >= r_lateral * (1 - 1e-9))
-        assert np.all(nhc.sigma[nhc.nis >= 0, 0] >= 0.001 * (1 - 1e-9))
+        assert np.all(nhc.sigma[nhc.nis >= 0, 0] >= r_lateral * (1 - 1e-9))  # S >= R
     tight_inn = tight[1].extras["result"].innovations
     base_inn = base[1].extras["result"].innovations
     assert np.median(tight_inn.of("nhc").sigma[:, 0]) < 0.007  # below the base run's R
@@ -224,16 +221,17 @@ def test_the_nhc_where_the_wheels_stand_takes_the_stopped_lateral_sigma(lap_benc
     """nav.nhc_stopped_sigma_m_s: where the odometer's zero runs say the wheels stand and the
     detector has not called a standstill, the NHC's lateral R is the stopped sigma's.
 
-    On by default (1 mm/s). The runs with and without it are the same up to the first such
-    update, so there its lateral ``S = H P H^T + R`` differs by ``0.001^2 - 0.007^2`` (the
-    moving sigma has no speed term laterally) and its vertical not at all; it comes within a
+    Off by default (results/findings.md, "The NHC where the wheels stand"). The runs with
+    and without it are the same up to the first such update, so there its lateral ``S = H P
+    H^T + R`` differs by ``0.001^2 - 0.007^2`` (the moving sigma has no speed term
+    laterally) and its vertical not at all; they come where the car stands, one within a
     stop's first second, before the detector's first ZUPT of that stop.
     """
     cfg = lap_bench.aux["aid_config"]
-    assert cfg.nhc_stopped_sigma_m_s == lap_bench.scenario.nav.nhc_stopped_sigma_m_s == 0.001
-    bench, off = _renavigated(lap_bench, ["nav.nhc_stopped_sigma_m_s=0"])
-    assert bench.aux["aid_config"] == dataclasses.replace(cfg, nhc_stopped_sigma_m_s=0.0)
-    n0, n1 = (r.extras["result"].innovations.of("nhc") for r in (off, lap_run))
+    assert cfg.nhc_stopped_sigma_m_s == lap_bench.scenario.nav.nhc_stopped_sigma_m_s == 0.0
+    bench, on = _renavigated(lap_bench, ["nav.nhc_stopped_sigma_m_s=0.001"])
+    assert bench.aux["aid_config"] == dataclasses.replace(cfg, nhc_stopped_sigma_m_s=0.001)
+    n0, n1 = (r.extras["result"].innovations.of("nhc") for r in (lap_run, on))
     np.testing.assert_array_equal(n0.t, n1.t)  # the same updates, at the same samples
     differ = np.flatnonzero(n0.sigma[:, 0] != n1.sigma[:, 0])
     assert differ.size >= 1, "the lap has standing wheels off a detected standstill"
@@ -248,7 +246,7 @@ def test_the_nhc_where_the_wheels_stand_takes_the_stopped_lateral_sigma(lap_benc
     stopped = n1.t[(n1.nis >= 0) & (n1.sigma[:, 0] < 0.007)]
     assert stopped.size >= 2 and stopped[0] >= n1.t[k]
     assert np.all(_truth_speed(lap_bench, stopped) < 0.05)
-    zupts = lap_run.extras["result"].innovations.of("velocity").t
+    zupts = on.extras["result"].innovations.of("velocity").t
     ahead = [zupts[zupts > tk][:1] - tk for tk in stopped]
     assert any(a.size and 0.0 < a[0] < 1.0 for a in ahead), "no stop's first second"
     with pytest.raises(ConfigError, match="nav.nhc_stopped_sigma_m_s"):
