@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 from scipy.stats import chi2
+from scipy.stats import t as student_t
 
 from bench.config import BenchFailure
 from ins.atomic import write_json
@@ -335,8 +336,6 @@ def mean_interval(per_run: np.ndarray, level: float = MEAN_LEVEL) -> tuple[float
     average scatters about the observed one as that scatters about the truth, twice the
     variance against the band.) None for fewer than two runs.
     """
-    from scipy.stats import t as student_t
-
     v = np.asarray(per_run, float)
     if v.ndim != 2 or v.shape[1] < 1:
         raise ValueError(f"per_run: shape {v.shape}, expected (runs, epochs), epochs >= 1")

@@ -314,7 +314,6 @@ def test_the_metrics_of_a_series_are_each_epochs_metrics():
     assert normalised_squares(e[:, 3:6], P[:, 3:6, 3:6]) == pytest.approx(want, rel=1e-10)
 
 
-
 def _persistent_runs(rng, runs=30, epochs=400, spread=0.3, dof=3):
     """NEES series (runs, epochs) of a consistent filter whose runs keep their own level.
 
