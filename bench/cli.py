@@ -195,6 +195,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_mc)
 
     p = sub.add_parser(
+        "compare",
+        help="two insbench mc runs seed by seed: what a change of settings or code buys",
+        description="Pair two Monte Carlo folders (insbench mc --out) over the seeds and aid "
+        "sets both hold: each aid set's medians and its seed-by-seed difference (new less "
+        "base), the consistency band fractions where both ran --nees, and the configuration "
+        "keys that differ.",
+    )
+    p.add_argument("base", help="the reference run's folder")
+    p.add_argument("new", help="the changed run's folder")
+    p.add_argument("--out", default=None, help="also write compare.json and compare.md here")
+    p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser(
         "perf", help="benchmarks: real-time factor, filter samples/s -> results/perf.json"
     )
     p.add_argument("--out", default="results/perf.json", help="output JSON (default: %(default)s)")
@@ -334,7 +347,13 @@ def _cmd_mc(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     out = Path(args.out)
     seeds = list(range(args.seed, args.seed + args.seeds))
-    check_writable(out / "summary.json", out / "summary.md", montecarlo.seed_file(out, seeds[0]))
+    check_writable(
+        out / "summary.json", out / "summary.md", out / "config.toml",
+        montecarlo.seed_file(out, seeds[0]),
+    )  # fmt: skip
+    from bench.config import dumps_toml, to_dict
+
+    write_text(out / "config.toml", dumps_toml(to_dict(scenario)))  # what the seeds ran with
     results = montecarlo.run_mc(
         scenario,
         seeds,
@@ -366,6 +385,36 @@ def _cmd_mc(args: argparse.Namespace) -> int:
             if a != "none":
                 plot_consistency(out / f"consistency_{a}.png", results, a)
     sys.stdout.write("\n".join(lines) + "\n")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from bench import montecarlo
+    from bench.config import flat_diff, load_toml
+    from bench.report import compare_table
+    from ins.atomic import check_writable, write_json, write_text
+
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        check_writable(out / "compare.json", out / "compare.md")
+    base, new = montecarlo.load_trials(args.base), montecarlo.load_trials(args.new)
+    cmp = montecarlo.compare_runs(base, new)
+    configs = [Path(d) / "config.toml" for d in (args.base, args.new)]
+    lines = compare_table(cmp)
+    if all(c.is_file() for c in configs):
+        diff = flat_diff(load_toml(configs[0]), load_toml(configs[1]))
+        cmp["config_diff"] = [{"key": k, "base": a, "new": b} for k, a, b in diff]
+        lines += ["", "Configuration keys that differ (base -> new):" if diff
+                  else "The two configurations are the same.", ""]  # fmt: skip
+        lines += [f"- `{k}`: {a!r} -> {b!r}" for k, a, b in diff]
+    else:
+        lines += ["", "(a folder lacks config.toml, which insbench mc writes there: "
+                  "the configurations are not compared)"]  # fmt: skip
+    text = "\n".join(lines).rstrip() + "\n"
+    if out is not None:
+        write_json(out / "compare.json", cmp)
+        write_text(out / "compare.md", f"{args.base} -> {args.new}\n\n" + text)
+    sys.stdout.write(text)
     return 0
 
 

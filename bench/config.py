@@ -246,6 +246,26 @@ def _deepcopy(d: Mapping[str, Any]) -> dict[str, Any]:
     return {k: _deepcopy(v) if isinstance(v, Mapping) else v for k, v in d.items()}
 
 
+def flat_diff(a: Mapping[str, Any], b: Mapping[str, Any]) -> list[tuple[str, Any, Any]]:
+    """List the dotted keys whose values differ between two nested configs: ``(key, a, b)``.
+
+    A key that one of them lacks has None on that side. In sorted key order.
+    """
+
+    def flat(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            if isinstance(v, Mapping):
+                out.update(flat(v, f"{prefix}{k}."))
+            else:
+                out[f"{prefix}{k}"] = v
+        return out
+
+    fa, fb = flat(a), flat(b)
+    keys = sorted(fa.keys() | fb.keys())
+    return [(k, fa.get(k), fb.get(k)) for k in keys if fa.get(k) != fb.get(k)]
+
+
 def describe(cls: type, prefix: str = "") -> list[tuple[str, Any, str, str]]:
     """Flat (key, default, unit, doc) rows for a config dataclass, for docs and ``--help``."""
     rows = []

@@ -493,15 +493,19 @@ def paired_differences(
             ],
             dtype=float,
         )
-        n = int(d.size)
-        out[cur] = {
-            "against": prev,
-            "mean": float(d.mean()) if n else float("nan"),
-            "se": float(d.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan"),
-            "smaller": int(np.sum(d < 0)),
-            "n": n,
-        }
+        out[cur] = {"against": prev, **paired_stats(d)}
     return out
+
+
+def paired_stats(d: np.ndarray) -> dict[str, Any]:
+    """Seed-by-seed differences ``d`` (n,): their mean, standard error, how many are < 0, n."""
+    n = int(d.size)
+    return {
+        "mean": float(d.mean()) if n else float("nan"),
+        "se": float(d.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan"),
+        "smaller": int(np.sum(d < 0)),
+        "n": n,
+    }
 
 
 def component_summary(name: str, per: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
@@ -588,4 +592,118 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
                 summ["consistency_axes"] = axes
         out["aids"][aids] = summ
     out["paired"] = {k: paired_differences(results, k) for k in ("final_error_m", "twodrms_m")}
+    return out
+
+
+#: the metrics :func:`compare_runs` pairs seed by seed
+COMPARED = ("final_error_m", "twodrms_m", "drift_pct")
+
+
+def load_trials(out: str | Path) -> list[dict[str, Any]]:
+    """Load the seed results that :func:`run_mc` left under ``out`` (:func:`seed_file`), by seed.
+
+    ValueError, naming the folder, if it holds none, and naming the file if one is not a
+    seed result.
+    """
+    d = Path(out) / "trials"
+    files = sorted(d.glob("seed-*.json")) if d.is_dir() else []
+    if not files:
+        raise ValueError(
+            f"{out}: no Monte Carlo results; expected {d}/seed-NNNN.json (insbench mc --out)"
+        )
+    results = []
+    for f in files:
+        try:
+            r = json.loads(f.read_text())
+            ok = isinstance(r["seed"], int) and isinstance(r["aids"], dict)
+        except (ValueError, KeyError, TypeError):
+            ok = False
+        if not ok:
+            raise ValueError(f"{f}: not a seed result of insbench mc")
+        results.append(r)
+    return sorted(results, key=lambda r: r["seed"])
+
+
+def _seed_span(seeds: Sequence[int]) -> str:
+    s = sorted(seeds)
+    return f"{s[0]}-{s[-1]} ({len(s)})" if len(s) > 1 else str(s[0])
+
+
+def compare_runs(
+    base: list[dict[str, Any]], new: list[dict[str, Any]], p: float = 0.95
+) -> dict[str, Any]:
+    """Two Monte Carlo runs (:func:`load_trials`) seed by seed: what a change buys.
+
+    Over the seeds both runs hold and the aid sets both ran (in ``base``'s order): each
+    metric of :data:`COMPARED` as both medians and the paired difference ``new - base``
+    (:func:`paired_stats`: a change smaller than the seeds' spread still shows here), and,
+    where both recorded NEES/NIS, each block's and measurement type's band fraction and
+    mean on either side (:func:`summarise`). ``same_drives`` counts the seeds whose drive
+    is the same in both (equal distance driven: a change of the filter or the aids keeps
+    it; one of the car, the course or the seed does not), ``same_results`` those whose
+    stored results are of the same scenario and code (:func:`fingerprint`). ValueError when
+    the runs share no seed or no aid set.
+    """
+    sb = {r["seed"]: r for r in base}
+    sn = {r["seed"]: r for r in new}
+    seeds = sorted(set(sb) & set(sn))
+    if not seeds:
+        raise ValueError(
+            f"the runs share no seed: base has seeds {_seed_span(list(sb))}, "
+            f"new {_seed_span(list(sn))}"
+        )
+    aids = [a for a in sb[seeds[0]]["aids"] if all(a in sb[s]["aids"] and a in sn[s]["aids"]
+                                                   for s in seeds)]  # fmt: skip
+    if not aids:
+        raise ValueError(
+            f"the runs share no aid set: base ran {', '.join(sb[seeds[0]]['aids'])}, "
+            f"new {', '.join(sn[seeds[0]]['aids'])}"
+        )
+
+    def keep(runs: dict[int, dict[str, Any]]) -> list[dict[str, Any]]:
+        return [{"seed": s, "aids": {a: runs[s]["aids"][a] for a in aids}} for s in seeds]
+
+    summ_b, summ_n = summarise(keep(sb), p)["aids"], summarise(keep(sn), p)["aids"]
+    dist = [
+        (sb[s]["aids"][aids[0]]["metrics"].get("distance_m"),
+         sn[s]["aids"][aids[0]]["metrics"].get("distance_m"))
+        for s in seeds
+    ]  # fmt: skip
+    out: dict[str, Any] = {
+        "seeds": seeds,
+        "only_base": sorted(set(sb) - set(sn)),
+        "only_new": sorted(set(sn) - set(sb)),
+        "same_drives": sum(a is not None and a == b for a, b in dist),
+        "same_results": sum(
+            sb[s].get("fingerprint") is not None
+            and sb[s].get("fingerprint") == sn[s].get("fingerprint")
+            for s in seeds
+        ),
+        "aids": {},
+    }
+    for a in aids:
+        entry: dict[str, Any] = {}
+        for key in COMPARED:
+            pairs = [
+                (sb[s]["aids"][a]["metrics"].get(key), sn[s]["aids"][a]["metrics"].get(key))
+                for s in seeds
+            ]
+            pairs = [(x, y) for x, y in pairs if x is not None and y is not None]
+            if not pairs:
+                continue
+            xb, xn = np.array(pairs, dtype=float).T
+            entry[key] = {
+                "median_base": float(np.median(xb)),
+                "median_new": float(np.median(xn)),
+                **paired_stats(xn - xb),
+            }
+        cb, cn = summ_b[a].get("consistency"), summ_n[a].get("consistency")
+        if cb and cn:
+            entry["consistency"] = {
+                k: {"base": cb[k]["band_fraction"], "new": cn[k]["band_fraction"],
+                    "mean_base": cb[k]["mean"], "mean_new": cn[k]["mean"]}
+                for k in cb
+                if k in cn
+            }  # fmt: skip
+        out["aids"][a] = entry
     return out

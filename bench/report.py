@@ -179,6 +179,58 @@ def aid_table(summary: dict[str, Any], columns: tuple[str, ...]) -> list[str]:
     return lines
 
 
+#: row labels of :func:`compare_table`, by ``bench.montecarlo.COMPARED`` key
+COMPARE_LABELS = {"final_error_m": "final error, m", "twodrms_m": "2drms, m",
+                  "drift_pct": "drift, %"}  # fmt: skip
+
+
+def compare_table(cmp: dict[str, Any]) -> list[str]:
+    """Markdown lines of ``bench.montecarlo.compare_runs``: what the new run changed.
+
+    A line on the seeds and drives compared, a row per aid set and metric (both medians and
+    the paired difference, :func:`paired_cell`), then, where both runs recorded NEES/NIS,
+    a row per aid set and quantity with its band fraction and mean on either side.
+    """
+    n = len(cmp["seeds"])
+    lines = [
+        f"Seeds compared: {n} ({cmp['seeds'][0]}-{cmp['seeds'][-1]}); the same drive on "
+        f"{cmp['same_drives']} of them, the same scenario and code on {cmp['same_results']}."
+    ]
+    for side in ("base", "new"):
+        if cmp[f"only_{side}"]:
+            lines.append(f"Only in {side}, left out: seeds {cmp[f'only_{side}']}.")
+    lines += [
+        "",
+        "| aid set | metric | median, base | median, new | new less base, seed by seed "
+        "(mean +- standard error (seeds smaller/seeds)) |",
+        "|---|---|---|---|---|",
+    ]
+    for a, e in cmp["aids"].items():
+        for key, label in COMPARE_LABELS.items():
+            if key in e:
+                v = e[key]
+                lines.append(
+                    f"| {a} | {label} | {_fmt(v['median_base'])} | {_fmt(v['median_new'])} "
+                    f"| {paired_cell(v)} |"
+                )
+    rows = [(a, k, v) for a, e in cmp["aids"].items() for k, v in e.get("consistency", {}).items()]
+    if rows:
+        lines += [
+            "",
+            "Consistency: the share of epochs in the 95 % band (the mean NEES/NIS), as in "
+            "insbench mc's summary.",
+            "",
+            "| aid set | quantity | base | new |",
+            "|---|---|---|---|",
+        ]
+        for a, k, v in rows:
+            lines.append(
+                f"| {a} | {k} | {_fmt(v['base'])} ({_fmt(v['mean_base'], 2)}) "
+                f"| {_fmt(v['new'])} ({_fmt(v['mean_new'], 2)}) |"
+            )
+    return lines
+
+
 def updates_table(aids: dict[str, Any]) -> list[str]:
     """Markdown lines: per aid set and aid, what its updates did over the seeds.
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from bench.cli import main
+from bench.config import load_toml
 
 
 def run_cli(*args):
@@ -502,6 +503,8 @@ def test_mc_writes_a_summary_and_resumes(tmp_path):
     assert seed_file.stat().st_mtime_ns == stamp
     text = (tmp_path / "summary.md").read_text()
     assert text.count("| zupt | ") == 1 + 2 and text.count("| zupt+nhc | ") == 1 + 3
+    # what the seeds ran with, resolved: the override is there
+    assert load_toml(tmp_path / "config.toml")["drive"]["laps"] == 1
     upd = summary["aids"]["zupt+nhc"]["updates"]
     assert upd["nhc"]["median_heading_change_abs_deg"] > 0.0  # the NHC turns the heading
     assert summary["aids"]["zupt"]["updates"]["velocity"]["heading_change_deg_rms"] == 0.0
@@ -758,7 +761,8 @@ def test_nav_bridges_dropped_samples_when_asked(static_trial, tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "cmd", [[], ["drive"], ["trial"], ["nav"], ["mc"], ["report"], ["perf"], ["figures"]]
+    "cmd",
+    [[], ["drive"], ["trial"], ["nav"], ["mc"], ["compare"], ["report"], ["perf"], ["figures"]],
 )
 def test_help_is_plain_text(cmd, capsys):
     """What a person reads in --help carries no reST markup from the docstrings."""
@@ -769,3 +773,50 @@ def test_help_is_plain_text(cmd, capsys):
     assert "usage: insbench" in out
     for mark in ("``", ":func:", ":class:", ":mod:", ":attr:"):
         assert mark not in out, mark
+
+
+def _mc_folder(path, seeds, final, sigma):
+    """A folder as insbench mc leaves it: seed files (zupt+nhc) and config.toml."""
+    from bench.config import dumps_toml
+    from bench.montecarlo import seed_file
+
+    for s in seeds:
+        f = seed_file(path, s)
+        f.parent.mkdir(parents=True, exist_ok=True)
+        m = {"final_error_m": final + 0.01 * s, "twodrms_m": 2 * final, "distance_m": 90.0}
+        f.write_text(json.dumps({"seed": s, "aids": {"zupt+nhc": {"metrics": m}}}))
+    cfg = {"name": "triangle-3-stops", "nav": {"aids": "paper", "nhc_sigma_m_s": sigma}}
+    (path / "config.toml").write_text(dumps_toml(cfg))
+
+
+def test_compare_pairs_two_mc_folders_and_names_the_keys_that_differ(tmp_path, capsys):
+    a, b, out = tmp_path / "a", tmp_path / "b", tmp_path / "cmp"
+    _mc_folder(a, range(1, 6), 1.5, [0.007, 0.0055])
+    _mc_folder(b, range(1, 4), 1.2, [0.001, 0.0055])
+    assert main(["compare", str(a), str(b), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "Seeds compared: 3 (1-3); the same drive on 3 of them" in text
+    assert "Only in base, left out: seeds [4, 5]." in text
+    assert "| zupt+nhc | final error, m | 1.520 | 1.220 | -0.300 +- 0.000 (3/3) |" in text
+    assert "- `nav.nhc_sigma_m_s`: [0.007, 0.0055] -> [0.001, 0.0055]" in text
+    assert "nav.aids" not in text  # the same in both
+    cmp = json.loads((out / "compare.json").read_text())
+    assert cmp["seeds"] == [1, 2, 3] and cmp["aids"]["zupt+nhc"]["final_error_m"]["n"] == 3
+    assert cmp["config_diff"] == [
+        {"key": "nav.nhc_sigma_m_s", "base": [0.007, 0.0055], "new": [0.001, 0.0055]}
+    ]
+    assert (out / "compare.md").read_text().endswith(text)
+    # the same folder twice: no key differs
+    assert main(["compare", str(a), str(a)]) == 0
+    assert "The two configurations are the same." in capsys.readouterr().out
+
+
+def test_compare_refuses_a_folder_without_results_or_seeds_in_common(tmp_path, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    _mc_folder(a, (1, 2), 1.0, [0.007, 0.0055])
+    _mc_folder(b, (7,), 1.0, [0.007, 0.0055])
+    assert main(["compare", str(a), str(tmp_path / "none")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "none: no Monte Carlo results" in err
+    assert main(["compare", str(a), str(b)]) == 2
+    assert "share no seed: base has seeds 1-2 (2), new 7" in capsys.readouterr().err

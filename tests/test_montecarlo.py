@@ -1,5 +1,7 @@
 """The Monte Carlo's consistency metrics: the rotation-consistent velocity error."""
 
+import json
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -383,3 +385,77 @@ def test_the_summary_gives_every_mean_its_seed_interval_and_the_report_shows_it(
     row = next(ln for ln in consistency_table({"consistency": cons}) if ln.startswith("| velocity"))
     ci = v["mean_interval"]
     assert row.startswith(f"| velocity | {v['mean']:.2f} ({ci[0]:.2f}-{ci[1]:.2f}) | ")
+
+
+def _seed_result(seed, aids, rng, nees=False, distance=100.0):
+    """A synthetic seed result as bench.montecarlo.run_mc stores it."""
+    out = {"seed": seed, "fingerprint": "f", "aids": {}}
+    for a, level in aids.items():
+        m = {"final_error_m": float(level + 0.1 * rng.standard_normal()), "twodrms_m": 2.0 * level,
+             "drift_pct": 0.5, "distance_m": distance}  # fmt: skip
+        entry = {"metrics": m}
+        if nees:
+            from bench.montecarlo import BLOCKS, VELOCITY_RC
+
+            entry["nees"] = {b: list(level * rng.chisquare(3, 40)) for b in (*BLOCKS, VELOCITY_RC)}
+            entry["nees"]["t"] = list(range(40))
+            entry["nis"] = {"nhc": {"t": list(np.arange(30) * 0.4), "dim": 2,
+                                    "nis": list(level * rng.chisquare(2, 30))}}  # fmt: skip
+        out["aids"][a] = entry
+    return out
+
+
+def test_compare_runs_pairs_the_common_seeds_and_aid_sets():
+    from bench.montecarlo import compare_runs, summarise
+
+    rng = np.random.default_rng(11)
+    base = [_seed_result(s, {"zupt": 2.0, "zupt+nhc": 1.5}, rng, nees=True) for s in range(1, 13)]
+    new = [_seed_result(s, {"zupt+nhc": 1.2, "gnss": 0.5}, rng, nees=True, distance=100.0 + (s > 8))
+           for s in range(3, 16)]  # fmt: skip
+    cmp = compare_runs(base, new)
+    seeds = list(range(3, 13))
+    assert cmp["seeds"] == seeds and cmp["only_base"] == [1, 2] and cmp["only_new"] == [13, 14, 15]
+    assert list(cmp["aids"]) == ["zupt+nhc"]  # the one aid set both ran
+    assert cmp["same_drives"] == 6 and cmp["same_results"] == 10  # seeds 3-8 drove alike
+    fb = np.array([r["aids"]["zupt+nhc"]["metrics"]["final_error_m"] for r in base[2:]])
+    fn = np.array([r["aids"]["zupt+nhc"]["metrics"]["final_error_m"] for r in new[:10]])
+    e = cmp["aids"]["zupt+nhc"]["final_error_m"]
+    d = fn - fb
+    assert e["median_base"] == pytest.approx(np.median(fb)) and e["median_new"] == np.median(fn)
+    assert e["mean"] == pytest.approx(d.mean(), rel=1e-12) and e["n"] == 10
+    assert e["se"] == pytest.approx(d.std(ddof=1) / np.sqrt(10), rel=1e-12)
+    assert e["smaller"] == int(np.sum(d < 0)) and e["mean"] < -0.1  # new is 0.3 m better
+    # the consistency of each side is its own summary over the common seeds
+    cons = cmp["aids"]["zupt+nhc"]["consistency"]
+    own = summarise([r for r in new if r["seed"] in seeds])["aids"]["zupt+nhc"]["consistency"]
+    assert set(cons) == set(own)
+    for k in own:
+        assert cons[k]["new"] == own[k]["band_fraction"] and cons[k]["mean_new"] == own[k]["mean"]
+    assert cons["velocity"]["mean_base"] == pytest.approx(3 * 1.5, rel=0.15)  # 1.5 x chi2(3)
+
+
+def test_compare_runs_refuses_runs_that_share_no_seed_or_aid_set():
+    from bench.montecarlo import compare_runs
+
+    rng = np.random.default_rng(2)
+    a = [_seed_result(s, {"zupt": 1.0}, rng) for s in (1, 2)]
+    with pytest.raises(ValueError, match=r"share no seed: base has seeds 1-2 \(2\), new 5"):
+        compare_runs(a, [_seed_result(5, {"zupt": 1.0}, rng)])
+    with pytest.raises(ValueError, match="share no aid set: base ran zupt, new nhc"):
+        compare_runs(a, [_seed_result(s, {"nhc": 1.0}, rng) for s in (1, 2)])
+
+
+def test_load_trials_reads_the_seed_files_in_order_and_names_a_bad_one(tmp_path):
+    from bench.montecarlo import load_trials, seed_file
+
+    with pytest.raises(ValueError, match="no Monte Carlo results"):
+        load_trials(tmp_path)
+    rng = np.random.default_rng(3)
+    for s in (12, 3):
+        f = seed_file(tmp_path, s)
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_text(json.dumps(_seed_result(s, {"zupt": 1.0}, rng)))
+    assert [r["seed"] for r in load_trials(tmp_path)] == [3, 12]
+    seed_file(tmp_path, 4).write_text('{"seed": 4}')
+    with pytest.raises(ValueError, match="seed-0004.json: not a seed result"):
+        load_trials(tmp_path)
