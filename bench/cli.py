@@ -204,7 +204,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("base", help="the reference run's folder")
     p.add_argument("new", help="the changed run's folder")
-    p.add_argument("--out", default=None, help="also write compare.json and compare.md here")
+    p.add_argument(
+        "--out", default=None, help="also write compare.json, compare.md and compare.png here"
+    )
     p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser(
@@ -396,7 +398,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else None
     if out is not None:
-        check_writable(out / "compare.json", out / "compare.md")
+        check_writable(out / "compare.json", out / "compare.md", out / "compare.png")
     base, new = montecarlo.load_trials(args.base), montecarlo.load_trials(args.new)
     cmp = montecarlo.compare_runs(base, new)
     configs = [Path(d) / "config.toml" for d in (args.base, args.new)]
@@ -412,8 +414,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                   "the configurations are not compared)"]  # fmt: skip
     text = "\n".join(lines).rstrip() + "\n"
     if out is not None:
+        from bench.plot_mc import plot_compare
+
         write_json(out / "compare.json", cmp)
         write_text(out / "compare.md", f"{args.base} -> {args.new}\n\n" + text)
+        plot_compare(out / "compare.png", cmp)
     sys.stdout.write(text)
     return 0
 

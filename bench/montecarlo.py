@@ -636,7 +636,8 @@ def compare_runs(
 
     Over the seeds both runs hold and the aid sets both ran (in ``base``'s order): each
     metric of :data:`COMPARED` as both medians and the paired difference ``new - base``
-    (:func:`paired_stats`: a change smaller than the seeds' spread still shows here), and,
+    (:func:`paired_stats`: a change smaller than the seeds' spread still shows here; the
+    seeds' own values in ``per_seed``), and,
     where both recorded NEES/NIS, each block's and measurement type's band fraction and
     mean on either side (:func:`summarise`). ``same_drives`` counts the seeds whose drive
     is the same in both (equal distance driven: a change of the filter or the aids keeps
@@ -685,17 +686,19 @@ def compare_runs(
         entry: dict[str, Any] = {}
         for key in COMPARED:
             pairs = [
-                (sb[s]["aids"][a]["metrics"].get(key), sn[s]["aids"][a]["metrics"].get(key))
+                (s, sb[s]["aids"][a]["metrics"].get(key), sn[s]["aids"][a]["metrics"].get(key))
                 for s in seeds
             ]
-            pairs = [(x, y) for x, y in pairs if x is not None and y is not None]
+            pairs = [(s, x, y) for s, x, y in pairs if x is not None and y is not None]
             if not pairs:
                 continue
-            xb, xn = np.array(pairs, dtype=float).T
+            xb, xn = np.array([(x, y) for _, x, y in pairs], dtype=float).T
             entry[key] = {
                 "median_base": float(np.median(xb)),
                 "median_new": float(np.median(xn)),
                 **paired_stats(xn - xb),
+                "per_seed": {"seed": [s for s, _, _ in pairs], "base": xb.tolist(),
+                             "new": xn.tolist()},  # fmt: skip
             }
         cb, cn = summ_b[a].get("consistency"), summ_n[a].get("consistency")
         if cb and cn:

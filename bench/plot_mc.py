@@ -67,3 +67,55 @@ def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str)
                frameon=False, bbox_to_anchor=(0.5, 1 - 0.4 * inch))
     fig.tight_layout(rect=(0, 0, 1, 1 - 0.6 * inch))
     return Path(atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=100), mode="wb"))
+
+
+def plot_compare(path: str | Path, cmp: dict[str, Any]) -> Path:
+    """Two Monte Carlo runs seed by seed (``bench.montecarlo.compare_runs``).
+
+    Top row, a panel per aid set: each seed's final error in the new run against the base
+    run's, with the line of no change (below it, the new run is closer). Bottom, where
+    both runs recorded NEES/NIS: each quantity's share of epochs in the 95 % band, base
+    beside new, with the 0.9 of the epochs that the consistency criterion asks for.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from ins.atomic import atomic_write
+
+    aids = [a for a, e in cmp["aids"].items() if "final_error_m" in e]
+    cons = [(a, e["consistency"]) for a, e in cmp["aids"].items() if e.get("consistency")]
+    ncol = max(len(aids), 1)
+    fig = Figure(figsize=(max(4.0 * ncol, 8.0), 4.0 + (3.6 if cons else 0.0)))
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(2 if cons else 1, ncol)
+    for j, a in enumerate(aids):
+        e = cmp["aids"][a]["final_error_m"]
+        ax = fig.add_subplot(grid[0, j])
+        xb, xn = np.asarray(e["per_seed"]["base"]), np.asarray(e["per_seed"]["new"])
+        top = 1.05 * float(max(xb.max(), xn.max(), 1e-9))
+        ax.plot([0, top], [0, top], color="0.5", lw=0.8)
+        ax.plot(xb, xn, "o", ms=4, alpha=0.8)
+        ax.set_xlim(0, top)
+        ax.set_ylim(0, top)
+        ax.set_aspect("equal")
+        ax.set_xlabel("final error, base, m")
+        ax.set_ylabel("final error, new, m")
+        se = "" if e["se"] != e["se"] else f" +- {e['se']:.3f}"
+        ax.set_title(f"{a}: new less base {e['mean']:+.3f}{se} m\n"
+                     f"closer on {e['smaller']} of {e['n']} seeds", fontsize=9)  # fmt: skip
+    if cons:
+        ax = fig.add_subplot(grid[1, :])
+        labels = [f"{a}\n{k}" for a, c in cons for k in c]
+        base = [c[k]["base"] for _, c in cons for k in c]
+        new = [c[k]["new"] for _, c in cons for k in c]
+        x = np.arange(len(labels))
+        ax.bar(x - 0.2, [np.nan if v is None else v for v in base], 0.4, label="base")
+        ax.bar(x + 0.2, [np.nan if v is None else v for v in new], 0.4, label="new")
+        ax.axhline(0.9, color="k", lw=0.8, ls="--", label="0.9")
+        ax.set_xticks(x, labels, rotation=90, fontsize=7)
+        ax.set_ylim(0, 1)
+        ax.set_ylabel("epochs in the 95 % band")
+        ax.legend(fontsize=8, ncol=3, loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False)
+    fig.suptitle(f"{len(cmp['seeds'])} seeds, the same drive on {cmp['same_drives']}")
+    fig.tight_layout()
+    return Path(atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=100), mode="wb"))

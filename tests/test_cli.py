@@ -806,6 +806,7 @@ def test_compare_pairs_two_mc_folders_and_names_the_keys_that_differ(tmp_path, c
         {"key": "nav.nhc_sigma_m_s", "base": [0.007, 0.0055], "new": [0.001, 0.0055]}
     ]
     assert (out / "compare.md").read_text().endswith(text)
+    assert (out / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the same folder twice: no key differs
     assert main(["compare", str(a), str(a)]) == 0
     assert "The two configurations are the same." in capsys.readouterr().out

@@ -405,7 +405,7 @@ def _seed_result(seed, aids, rng, nees=False, distance=100.0):
     return out
 
 
-def test_compare_runs_pairs_the_common_seeds_and_aid_sets():
+def test_compare_runs_pairs_the_common_seeds_and_aid_sets(tmp_path):
     from bench.montecarlo import compare_runs, summarise
 
     rng = np.random.default_rng(11)
@@ -425,6 +425,7 @@ def test_compare_runs_pairs_the_common_seeds_and_aid_sets():
     assert e["mean"] == pytest.approx(d.mean(), rel=1e-12) and e["n"] == 10
     assert e["se"] == pytest.approx(d.std(ddof=1) / np.sqrt(10), rel=1e-12)
     assert e["smaller"] == int(np.sum(d < 0)) and e["mean"] < -0.1  # new is 0.3 m better
+    assert e["per_seed"] == {"seed": seeds, "base": fb.tolist(), "new": fn.tolist()}
     # the consistency of each side is its own summary over the common seeds
     cons = cmp["aids"]["zupt+nhc"]["consistency"]
     own = summarise([r for r in new if r["seed"] in seeds])["aids"]["zupt+nhc"]["consistency"]
@@ -432,6 +433,10 @@ def test_compare_runs_pairs_the_common_seeds_and_aid_sets():
     for k in own:
         assert cons[k]["new"] == own[k]["band_fraction"] and cons[k]["mean_new"] == own[k]["mean"]
     assert cons["velocity"]["mean_base"] == pytest.approx(3 * 1.5, rel=0.15)  # 1.5 x chi2(3)
+    from bench.plot_mc import plot_compare
+
+    png = plot_compare(tmp_path / "compare.png", cmp)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_compare_runs_refuses_runs_that_share_no_seed_or_aid_set():
