@@ -353,9 +353,6 @@ def _cmd_mc(args: argparse.Namespace) -> int:
         out / "summary.json", out / "summary.md", out / "config.toml",
         montecarlo.seed_file(out, seeds[0]),
     )  # fmt: skip
-    from bench.config import dumps_toml, to_dict
-
-    write_text(out / "config.toml", dumps_toml(to_dict(scenario)))  # what the seeds ran with
     results = montecarlo.run_mc(
         scenario,
         seeds,

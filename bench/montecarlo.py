@@ -272,12 +272,20 @@ def run_mc(
     nees: bool = False,
     progress: Callable[[float], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run ``seeds`` of ``scenario`` with every aid set; results in seed order."""
+    """Run ``seeds`` of ``scenario`` with every aid set; results in seed order.
+
+    With ``out``: each seed's result in :func:`seed_file` as it finishes, and the resolved
+    scenario the seeds ran with in ``out/config.toml`` (which ``insbench compare`` diffs).
+    """
     done: dict[int, dict[str, Any]] = {}
     todo = list(seeds)
     stamp = fingerprint(scenario)
     if out is not None:
+        from bench.config import dumps_toml, to_dict
+        from ins.atomic import write_text
+
         (Path(out) / "trials").mkdir(parents=True, exist_ok=True)
+        write_text(Path(out) / "config.toml", dumps_toml(to_dict(scenario)))  # what seeds ran
         for s in list(todo):
             f = seed_file(out, s)
             if f.is_file():
