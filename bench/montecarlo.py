@@ -650,7 +650,9 @@ def compare_runs(
     mean on either side (:func:`summarise`). ``same_drives`` counts the seeds whose drive
     is the same in both (equal distance driven: a change of the filter or the aids keeps
     it; one of the car, the course or the seed does not), ``same_results`` those whose
-    stored results are of the same scenario and code (:func:`fingerprint`). ValueError when
+    stored results are of the same scenario and code (:func:`fingerprint`), and
+    ``versions_base`` / ``versions_new`` how many fingerprints each run's seeds carry (more
+    than one: a folder rerun with other settings and stopped before it ended). ValueError when
     the runs share no seed or no aid set.
     """
     sb = {r["seed"]: r for r in base}
@@ -688,6 +690,9 @@ def compare_runs(
             and sb[s].get("fingerprint") == sn[s].get("fingerprint")
             for s in seeds
         ),
+        # more than one: a folder rerun with other settings and stopped before its end
+        "versions_base": len({sb[s].get("fingerprint") for s in seeds}),
+        "versions_new": len({sn[s].get("fingerprint") for s in seeds}),
         "aids": {},
     }
     for a in aids:

@@ -199,6 +199,11 @@ def compare_table(cmp: dict[str, Any]) -> list[str]:
     for side in ("base", "new"):
         if cmp[f"only_{side}"]:
             lines.append(f"Only in {side}, left out: seeds {cmp[f'only_{side}']}.")
+        if cmp.get(f"versions_{side}", 1) > 1:
+            lines.append(
+                f"Warning: {side}'s seeds ran with {cmp[f'versions_{side}']} different scenarios "
+                "or code versions (a rerun with other settings, stopped before it ended?)."
+            )
     lines += [
         "",
         "| aid set | metric | median, base | median, new | new less base, seed by seed "

@@ -417,6 +417,14 @@ def test_compare_runs_pairs_the_common_seeds_and_aid_sets(tmp_path):
     assert cmp["seeds"] == seeds and cmp["only_base"] == [1, 2] and cmp["only_new"] == [13, 14, 15]
     assert list(cmp["aids"]) == ["zupt+nhc"]  # the one aid set both ran
     assert cmp["same_drives"] == 6 and cmp["same_results"] == 10  # seeds 3-8 drove alike
+    assert cmp["versions_base"] == cmp["versions_new"] == 1
+    new[4]["fingerprint"] = "g"  # seed 7 of another version: a rerun stopped half-way
+    mixed = compare_runs(base, new)
+    assert mixed["versions_new"] == 2 and mixed["same_results"] == 9
+    from bench.report import compare_table
+
+    assert any("new's seeds ran with 2 different" in ln for ln in compare_table(mixed))
+    assert not any("Warning" in ln for ln in compare_table(cmp))
     fb = np.array([r["aids"]["zupt+nhc"]["metrics"]["final_error_m"] for r in base[2:]])
     fn = np.array([r["aids"]["zupt+nhc"]["metrics"]["final_error_m"] for r in new[:10]])
     e = cmp["aids"]["zupt+nhc"]["final_error_m"]
