@@ -399,17 +399,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     base, new = montecarlo.load_trials(args.base), montecarlo.load_trials(args.new)
     cmp = montecarlo.compare_runs(base, new)
     configs = [Path(d) / "config.toml" for d in (args.base, args.new)]
-    lines = compare_table(cmp)
     if all(c.is_file() for c in configs):
         diff = flat_diff(load_toml(configs[0]), load_toml(configs[1]))
         cmp["config_diff"] = [{"key": k, "base": a, "new": b} for k, a, b in diff]
-        lines += ["", "Configuration keys that differ (base -> new):" if diff
-                  else "The two configurations are the same.", ""]  # fmt: skip
-        lines += [f"- `{k}`: {a!r} -> {b!r}" for k, a, b in diff]
-    else:
-        lines += ["", "(a folder lacks config.toml, which insbench mc writes there: "
-                  "the configurations are not compared)"]  # fmt: skip
-    text = "\n".join(lines).rstrip() + "\n"
+    text = "\n".join(compare_table(cmp)).rstrip() + "\n"
     if out is not None:
         from bench.plot_mc import plot_compare
 

@@ -189,7 +189,9 @@ def compare_table(cmp: dict[str, Any]) -> list[str]:
 
     A line on the seeds and drives compared, a row per aid set and metric (both medians and
     the paired difference, :func:`paired_cell`), then, where both runs recorded NEES/NIS,
-    a row per aid set and quantity with its band fraction and mean on either side.
+    a row per aid set and quantity with its band fraction and mean on either side, and the
+    configuration keys that differ (``config_diff``, where both folders had their
+    ``config.toml``).
     """
     n = len(cmp["seeds"])
     lines = [
@@ -233,6 +235,14 @@ def compare_table(cmp: dict[str, Any]) -> list[str]:
                 f"| {a} | {k} | {_fmt(v['base'])} ({_fmt(v['mean_base'], 2)}) "
                 f"| {_fmt(v['new'])} ({_fmt(v['mean_new'], 2)}) |"
             )
+    diff = cmp.get("config_diff")
+    if diff is None:
+        lines += ["", "(a folder lacks config.toml, which insbench mc writes there: "
+                  "the configurations are not compared)"]  # fmt: skip
+    else:
+        lines += ["", "Configuration keys that differ (base -> new):" if diff
+                  else "The two configurations are the same.", ""]  # fmt: skip
+        lines += [f"- `{d['key']}`: {d['base']!r} -> {d['new']!r}" for d in diff]
     return lines
 
 
