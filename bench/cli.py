@@ -191,7 +191,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--nees", action="store_true", help="also record NEES/NIS and plot them")
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
-    p.add_argument("--out", default="runs/mc", help="output directory (resumable)")
+    p.add_argument(
+        "--out", default="runs/mc", help="output directory (resumable; default: %(default)s)"
+    )
+    p.add_argument(
+        "--replace",
+        action="store_true",
+        help="delete the seeds that --out holds from another configuration (else: exit 2)",
+    )
     p.set_defaults(func=_cmd_mc)
 
     p = sub.add_parser(
@@ -353,15 +360,22 @@ def _cmd_mc(args: argparse.Namespace) -> int:
         out / "summary.json", out / "summary.md", out / "config.toml",
         montecarlo.seed_file(out, seeds[0]),
     )  # fmt: skip
-    results = montecarlo.run_mc(
-        scenario,
-        seeds,
-        aid_sets,
-        out,
-        workers=args.workers,
-        nees=args.nees,
-        progress=Progress("mc"),
-    )
+    try:
+        results = montecarlo.run_mc(
+            scenario,
+            seeds,
+            aid_sets,
+            out,
+            workers=args.workers,
+            nees=args.nees,
+            progress=Progress("mc"),
+            replace=args.replace,
+        )
+    except montecarlo.OtherConfiguration as exc:
+        raise UsageError(
+            f"--out = {str(out)!r} holds seeds run with another configuration ({exc.detail}): "
+            "expected a new folder, or --replace to delete them"
+        ) from None
     summary = montecarlo.summarise(results)
     summary["scenario"] = scenario.name
     write_json(out / "summary.json", summary)

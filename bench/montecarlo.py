@@ -262,6 +262,51 @@ def seed_file(out: str | Path, seed: int) -> Path:
     return Path(out) / "trials" / f"seed-{seed:04d}.json"
 
 
+class OtherConfiguration(ValueError):
+    """:func:`run_mc`'s folder holds seeds of another configuration (``detail``: the keys)."""
+
+    def __init__(self, out: Path | str, detail: str) -> None:
+        self.out, self.detail = Path(out), detail
+        super().__init__(
+            f"{out} holds seeds run with another configuration ({detail}): "
+            "expected a new folder, or replace=True to delete them"
+        )
+
+
+def _other_configuration(out: Path, text: str) -> str:
+    """Say what differs from ``text`` in ``out/config.toml`` where seeds ran with it ('' if none).
+
+    Empty when the folder has no seed file or no ``config.toml`` (a folder of an older
+    insbench: its seeds' fingerprints still keep another scenario's results from reuse).
+    """
+    import tomllib
+
+    from bench.config import flat_diff
+
+    path = out / "config.toml"
+    if not path.is_file() or not any((out / "trials").glob("seed-*.json")):
+        return ""
+    old = path.read_text()
+    if old == text:
+        return ""
+    try:
+        diff = flat_diff(tomllib.loads(old), tomllib.loads(text))
+    except tomllib.TOMLDecodeError:
+        return f"{path} is not TOML"
+    shown = ", ".join(f"{k} = {a!r} there, {b!r} here" for k, a, b in diff[:3])
+    more = f" and {len(diff) - 3} more" if len(diff) > 3 else ""
+    return shown + more  # '' where only the writing differs (an older insbench's TOML)
+
+
+def clear_run(out: Path) -> None:
+    """Delete what :func:`run_mc` and ``insbench mc`` write in ``out``; nothing else."""
+    for f in (
+        [*(out / "trials").glob("seed-*.json"), *out.glob("consistency_*.png")]
+        + [out / n for n in ("config.toml", "summary.json", "summary.md")]
+    ):
+        f.unlink(missing_ok=True)
+
+
 def run_mc(
     scenario: Any,
     seeds: Sequence[int],
@@ -271,11 +316,16 @@ def run_mc(
     workers: int | None = None,
     nees: bool = False,
     progress: Callable[[float], None] | None = None,
+    replace: bool = False,
 ) -> list[dict[str, Any]]:
     """Run ``seeds`` of ``scenario`` with every aid set; results in seed order.
 
     With ``out``: each seed's result in :func:`seed_file` as it finishes, and the resolved
     scenario the seeds ran with in ``out/config.toml`` (which ``insbench compare`` diffs).
+    A folder is one configuration's: where ``out`` holds seeds run with another one (its
+    ``config.toml`` differs), :class:`OtherConfiguration` names the keys that differ, unless
+    ``replace``, which first deletes what that run left there (:func:`clear_run`). Seeds of
+    the same configuration are reused where their code and libraries are unchanged too.
     """
     done: dict[int, dict[str, Any]] = {}
     todo = list(seeds)
@@ -284,8 +334,14 @@ def run_mc(
         from bench.config import dumps_toml, to_dict
         from ins.atomic import write_text
 
+        text = dumps_toml(to_dict(scenario))
+        stale = _other_configuration(Path(out), text)
+        if stale:
+            if not replace:
+                raise OtherConfiguration(out, stale)
+            clear_run(Path(out))
         (Path(out) / "trials").mkdir(parents=True, exist_ok=True)
-        write_text(Path(out) / "config.toml", dumps_toml(to_dict(scenario)))  # what seeds ran
+        write_text(Path(out) / "config.toml", text)  # what the seeds ran with
         for s in list(todo):
             f = seed_file(out, s)
             if f.is_file():

@@ -28,7 +28,8 @@ def _mc(
     from bench.scenario import load_scenario
 
     scenario = load_scenario(name, sets)
-    results = montecarlo.run_mc(scenario, list(range(1, seeds + 1)), aids, out, nees=nees)
+    seed_list = list(range(1, seeds + 1))  # its own folder: a changed default replaces it
+    results = montecarlo.run_mc(scenario, seed_list, aids, out, nees=nees, replace=True)
     summary = montecarlo.summarise(results)
     if nees:
         from bench.plot_mc import plot_consistency

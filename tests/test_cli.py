@@ -479,6 +479,31 @@ def test_mc_resumes_with_a_new_aid_set_and_over_a_spoilt_seed_file(tmp_path):
     assert two.stat().st_mtime_ns == stamp  # reused
 
 
+def test_mc_into_a_folder_of_another_configuration_is_refused_or_replaced(tmp_path, capsys):
+    """A folder is one configuration's: a rerun with other settings would leave seeds of
+    both in it (compare reads every seed file), so it is exit 2 naming the key, unless
+    --replace, which deletes the old run's seeds, also those this run does not redo."""
+    base = ["mc", "--scenario", "static-60", "--aids", "zupt", "--workers", "1"]
+    out = ["--out", str(tmp_path)]
+    assert main([*base, "--seeds", "2", *out]) == 0
+    capsys.readouterr()
+    two = tmp_path / "trials" / "seed-0002.json"
+    stamp = two.stat().st_mtime_ns
+    other = [*base, "--seeds", "1", "--set", "sensor.profile='hg4930'", *out]
+    assert main(other) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "sensor.profile = 'paper' there, 'hg4930' here" in err
+    assert "--replace" in err and two.stat().st_mtime_ns == stamp  # nothing touched
+    assert load_toml(tmp_path / "config.toml")["sensor"]["profile"] == "paper"
+    # the same configuration, another seed range: resumed, not refused
+    assert main([*base, "--seeds", "1", "--seed", "2", *out]) == 0
+    assert two.stat().st_mtime_ns == stamp
+    assert main([*other, "--replace"]) == 0
+    assert sorted(f.name for f in (tmp_path / "trials").iterdir()) == ["seed-0001.json"]
+    assert load_toml(tmp_path / "config.toml")["sensor"]["profile"] == "hg4930"
+    assert main(other) == 0  # now the folder's own configuration
+
+
 def test_mc_writes_a_summary_and_resumes(tmp_path):
     args = [
         "mc",
