@@ -41,5 +41,60 @@ that ends at the stamp, as an integrating IMU reports) or ``point`` (the value
 at the stamp, as an A/D chain samples it).
 """
 
-__all__ = ["__version__"]
+__all__ = ["__version__", "numba_cache_dir"]
 __version__ = "0.1.0"
+
+import os as _os
+from pathlib import Path as _Path
+
+#: how long a numba cache of other sources is kept beside the current one, s
+_NUMBA_CACHE_KEEP_S = 86400.0
+
+
+def numba_cache_dir(root: _Path | None = None) -> _Path:
+    """Return where the numba kernels of ``ins``'s current sources keep their compiled code.
+
+    numba's cache checks only the stamp of the file that holds a kernel, not of the files
+    that hold the kernels it calls: edit ``ins/measurements.py`` and the filter loop of
+    ``ins/errorstate.py`` goes on running the old measurement code from its cache,
+    silently. So the cache lives in a folder named by a hash of every ``ins`` source
+    (``__pycache__/numba-<hash>`` beside them, or ``~/.cache/insbench`` where the package
+    cannot be written): other sources, another folder. A ``NUMBA_CACHE_DIR`` that the
+    user sets wins.
+    """
+    import hashlib
+
+    here = _Path(__file__).resolve().parent if root is None else root
+    h = hashlib.sha256()
+    for f in sorted(here.glob("*.py")):
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    name = f"numba-{h.hexdigest()[:16]}"
+    base = here / "__pycache__"
+    if not _os.access(base if base.is_dir() else here, _os.W_OK):
+        base = _Path.home() / ".cache" / "insbench"
+    return base / name
+
+
+def _key_numba_cache() -> None:
+    """Point numba's cache at :func:`numba_cache_dir` (before any kernel is declared)."""
+    import time
+
+    from numba.core import config
+
+    if getattr(config, "CACHE_DIR", ""):  # NUMBA_CACHE_DIR: the user's
+        return
+    path = numba_cache_dir()
+    setattr(config, "CACHE_DIR", str(path))  # noqa: B010 (numba's config is untyped)
+    try:  # the caches of other sources, unused for a day
+        path.mkdir(parents=True, exist_ok=True)
+        _os.utime(path)  # used now
+        for old in path.parent.glob("numba-*"):
+            if old != path and time.time() - old.stat().st_mtime > _NUMBA_CACHE_KEEP_S:
+                import shutil
+
+                shutil.rmtree(old, ignore_errors=True)
+    except OSError:
+        pass
+
+
+_key_numba_cache()

@@ -34,3 +34,37 @@ def test_importing_every_ins_module_loads_neither_mujoco_nor_bench():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_the_numba_cache_follows_every_ins_source(tmp_path):
+    # numba checks the stamp of a kernel's own file only: the filter loop in errorstate.py
+    # would go on running the old code of a measurement kernel edited in measurements.py
+    # (measured: 0.342 m against 0.365 m from a fresh cache, the same sources). So the
+    # cache's folder is named by every source of ins: edit any one, and it moves.
+    import shutil
+
+    import ins
+
+    src = tmp_path / "ins"
+    src.mkdir()
+    for f in (ROOT / "ins").glob("*.py"):
+        shutil.copy(f, src / f.name)
+    first = ins.numba_cache_dir(src)
+    assert first == ins.numba_cache_dir(src) and first.parent == src / "__pycache__"
+    assert first.name.startswith("numba-")
+    kernel = src / "measurements.py"
+    kernel.write_text(kernel.read_text() + "\n# edited\n")
+    assert ins.numba_cache_dir(src) != first
+    assert ins.numba_cache_dir(ROOT / "ins") != first  # the copy's edit is not the tree's
+
+
+def test_importing_ins_points_numba_at_that_folder_unless_the_user_did(tmp_path):
+    code = "import ins, numba.core.config as c; print(c.CACHE_DIR); print(ins.numba_cache_dir())"
+    env = {k: v for k, v in __import__("os").environ.items() if k != "NUMBA_CACHE_DIR"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env=env).stdout.split("\n")  # fmt: skip
+    assert out[0] == out[1] and "numba-" in out[0]
+    env["NUMBA_CACHE_DIR"] = str(tmp_path)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env=env).stdout.split("\n")  # fmt: skip
+    assert out[0] == str(tmp_path)
