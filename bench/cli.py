@@ -136,8 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--second-order",
         default=None,
-        help="the NHC's and the odometer's second-order terms in the heading error: off, mean "
-        "or full (default: imu.json's vehicle block, else mean)",
+        help="the NHC's and the odometer's second-order terms in the heading error: off, mean, "
+        "full or arc (default: imu.json's vehicle block, else mean)",
     )
     _add_nav_args(p, defaults=True)
     p.set_defaults(func=_cmd_nav)

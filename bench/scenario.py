@@ -191,8 +191,9 @@ class NavConfig:
     second_order: str = param(
         "mean",
         "the NHC's and the odometer's second-order terms in the heading error: off (linear), "
-        "mean (their expected value) or full (also their variance, Gelb's truncated "
-        "second-order filter)",
+        "mean (their expected value), full (also their variance, Gelb's truncated "
+        "second-order filter) or arc (the mean, with the velocity error across the track "
+        "taken as a turn of the velocity)",
     )
     # The aids' sigmas and spacing: what the bench car does at its constraints, measured
     # (bench.odometer.constraint_stats; the reasons are in bench.trial.aiding_data), so that

@@ -85,12 +85,19 @@ AID_PARAMS = {"nhc_x": 19, "nhc_slip": 20, "odo_y": 21, "odo_turn": 22}
 #: innovation (on triangle-3-stops, paper, zupt+nhc+odo, 30 seeds: velocity NEES in the
 #: 95 % band on 0.62 of the epochs against 0.55, odometer NIS unchanged); ``full`` also
 #: adds its variance to R as Gelb's truncated second-order filter does (0.66, but the
-#: odometer NIS falls to 0.68 of 1: the term is a slowly varying error, not white).
-SECOND_ORDER = {"off": (0.0, 0.0), "mean": (1.0, 0.0), "full": (1.0, 1.0)}
+#: odometer NIS falls to 0.68 of 1: the term is a slowly varying error, not white);
+#: ``arc`` takes the velocity error across the track as a turn of the velocity, not a step
+#: off it (ins.measurements.body_velocity_second_order, ``arc_w``): the estimate then
+#: keeps the speed where a heading error turned the velocity with it, and leaves the
+#: additive error its arc's mean (results/findings.md, "The second order's arc").
+SECOND_ORDER = {
+    "off": (0.0, 0.0, 0.0), "mean": (1.0, 0.0, 0.0), "full": (1.0, 1.0, 0.0),
+    "arc": (1.0, 0.0, 1.0),
+}  # fmt: skip
 
 
 def second_order_weights(text: str, key: str = "second_order") -> Array:
-    """Weights (2,) of the second-order mean and variance for a :data:`SECOND_ORDER` name."""
+    """Weights (3,) of the second-order mean, variance and arc for a :data:`SECOND_ORDER` name."""
     if text not in SECOND_ORDER:
         raise ValueError(f"{key} = {text!r}: expected one of {', '.join(SECOND_ORDER)}")
     return np.array(SECOND_ORDER[text], float)

@@ -1022,7 +1022,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
             lev_nhc[2] = nhc_lever[2]
             body_velocity_model(x, C, bias, wlev, lev_nhc, rows_nhc, z2, s2, y2, H2, R2)
             add_lever_gyro_noise(R2, rows_nhc, lev_nhc, lever_sigma)
-            body_velocity_second_order(x, C, P, rows_nhc, y2, R2, second_order[0], second_order[1])
+            body_velocity_second_order(
+                x, C, P, rows_nhc, y2, R2, second_order[0], second_order[1], second_order[2]
+            )
             lever_consider_columns(H2, wjac, hc2)
             # the NHC point's model (ins.consider, "Aid-model parameters")
             hc2[0, NHC_POINT] = -wjac[2]
@@ -1073,7 +1075,9 @@ def filter_loop(  # noqa: C901 - one pass over the samples, all aids inline
                 # Wheel slip: the driven wheels read slip * a_x more than the car moves.
                 y1[0] += odo_slip[0] * (fwd_now - fwd_prev) / dt
             y1[0] += c_hat[ODO_TURN] * w[2] * fwd_now
-            body_velocity_second_order(x, C, P, rows_odo, y1, R1, second_order[0], second_order[1])
+            body_velocity_second_order(
+                x, C, P, rows_odo, y1, R1, second_order[0], second_order[1], second_order[2]
+            )
             # The speed carries the odometer scale error: y = ... - c h (consider param 0),
             # with h the predicted speed. Not the measured one: its noise is the
             # innovation's too, and a column that carries it pushes the state along the

@@ -179,7 +179,7 @@ def body_velocity_model(x, C, bias, omega_m, lever, rows, z, sigma, y, H, R):
 
 
 @numba.njit(cache=True)
-def body_velocity_second_order(x, C, P, rows, y, R, mean_w, var_w):
+def body_velocity_second_order(x, C, P, rows, y, R, mean_w, var_w, arc_w=0.0):
     """Take the second-order terms of body-velocity ``rows`` (k,) into ``y`` (k,) and ``R``.
 
     In the error state (``C_true = exp([psi x]) C``, ``v_true = v_n - dv``) the row ``c``
@@ -193,6 +193,18 @@ def body_velocity_second_order(x, C, P, rows, y, R, mean_w, var_w):
     times the expected value ``tr(M P) / 2`` is taken out of the innovation, ``var_w``
     times its covariance ``tr(M_r P M_s P) / 2`` (Gaussian ``dx``) is added to ``R``.
     Both weights zero (``off``): nothing is done.
+
+    ``arc_w`` (1: on) takes the velocity error across the track as a turn of the velocity
+    (an arc), not as a step off it (a tangent). Which it is, the additive ``dv`` cannot
+    say: a heading error that the velocity shares (the start's: the first acceleration
+    turns the velocity with the attitude) leaves the body velocity exact, ``c_true^T v_true
+    = c^T v_n``, while ``tr(M P) / 2`` reads it as the tangent's and takes out ``-v sigma^2 /
+    2``. On the arc the true velocity is shorter along the track by ``phi^2 v_h / 2``, with
+    ``phi = w^T dv / |w|^2`` the turn and ``w = v_n x e_d`` the horizontal normal; its mean,
+    ``E[phi^2] c^T v_h / 2``, is taken out too (``E[phi^2]`` at most the heading's variance:
+    a turn by more is no heading error's, and at a crawl ``dv / v`` is no small angle).
+    Exact to the second order for a velocity turned by any share of the heading error, or
+    by all of part of it (tests/test_measurements.py).
     """
     if mean_w == 0.0 and var_w == 0.0:
         return
@@ -217,6 +229,17 @@ def body_velocity_second_order(x, C, P, rows, y, R, mean_w, var_w):
     for r in range(k):
         MP[r] = M[r] @ P6
         y[r] -= mean_w * 0.5 * np.trace(MP[r])
+    if arc_w > 0.0:
+        w0, w1 = x[4], -x[3]  # v_n x e_d: where a turn of the velocity moves it
+        ww = w0 * w0 + w1 * w1
+        if ww > 1e-6:  # E[phi^2], phi = w^T dv / |w|^2
+            phi2 = w0 * w0 * P[DV, DV] + 2.0 * w0 * w1 * P[DV, DV + 1] + w1 * w1 * P[DV + 1, DV + 1]
+            # at most the heading's own variance: a turn by more than the heading error is
+            # no heading's (and at a crawl, dv / v is no small angle)
+            phi2 = min(phi2 / (ww * ww), P[PSI + 2, PSI + 2])
+            for r in range(k):
+                i = rows[r]
+                y[r] -= arc_w * 0.5 * phi2 * (C[0, i] * x[3] + C[1, i] * x[4])
     if var_w > 0.0:
         for r in range(k):
             for s in range(r + 1):
@@ -454,7 +477,9 @@ class BodyVelocity:
         )
         return y, H, R
 
-    def second_order(self, x: Array, P: ArrayLike, mean_w: float = 1.0, var_w: float = 1.0):
+    def second_order(
+        self, x: Array, P: ArrayLike, mean_w: float = 1.0, var_w: float = 1.0, arc_w: float = 0.0
+    ):
         """Return ``(dy (k,), dR (k, k))``: the second-order change to y and R for prior ``P``.
 
         ``P`` (15, 15); :func:`body_velocity_second_order` with the weights given.
@@ -464,7 +489,9 @@ class BodyVelocity:
         x = np.asarray(x, float)
         P = np.ascontiguousarray(P, dtype=float)
         rows = np.asarray(self.rows, dtype=np.int64)
-        body_velocity_second_order(x, _dcm(x), P, rows, y, R, float(mean_w), float(var_w))
+        body_velocity_second_order(
+            x, _dcm(x), P, rows, y, R, float(mean_w), float(var_w), float(arc_w)
+        )
         return y, R
 
 
@@ -636,7 +663,7 @@ class Schedule:
         "nhc_slip": (1, 0.0), "nhc_param_sigma": (2, 0.0), "odo_param_sigma": (2, 0.0),
         "gyro_sigma": (3, 0.0),
         "odo_lever": (3, 0.0), "odo_mean": (1, 0.0), "odo_scale": (1, 0.0),
-        "odo_slip": (1, 0.0), "odo_tick": (1, 0.0), "odo_roll": (3, 0.0), "second_order": (2, 0.0),
+        "odo_slip": (1, 0.0), "odo_tick": (1, 0.0), "odo_roll": (3, 0.0), "second_order": (3, 0.0),
         "gnss_lever": (3, 0.0), "gnss_corr": (4, 0.0), "mark_lla": (3, 0.0),
         "mark_sigma": (3, 0.05), "mark_lever": (3, 0.0), "gate": (4, np.inf),
     }  # fmt: skip

@@ -801,12 +801,14 @@ def test_a_scenario_names_a_bad_estimated_scale_factor():
 def test_second_order_names_set_the_schedules_weights():
     t = np.arange(40) * 0.05
     gyro, accel = np.zeros((40, 3)), np.tile([0.0, 0.0, -9.81], (40, 1))
-    for name, weights in (("off", [0, 0]), ("mean", [1, 0]), ("full", [1, 1])):
+    named = (("off", [0, 0, 0]), ("mean", [1, 0, 0]), ("full", [1, 1, 0]), ("arc", [1, 0, 1]))
+    for name, weights in named:
         cfg = aids.AidConfig(second_order=name)
         s, _ = aids.build_schedule("nhc", t, gyro, accel, MODEL, config=cfg)
         assert s.second_order.tolist() == weights
     assert aids.AidConfig().second_order == "mean"
-    with pytest.raises(ValueError, match="second_order = 'yes': expected one of off, mean, full"):
+    expected = "second_order = 'yes': expected one of off, mean, full, arc"
+    with pytest.raises(ValueError, match=expected):
         aids.build_schedule("nhc", t, gyro, accel, MODEL, config=aids.AidConfig(second_order="yes"))
 
 

@@ -202,6 +202,55 @@ def test_second_order_mean_and_variance_are_those_of_the_exact_model():
     assert np.allclose(np.cov(rest.T), dR, rtol=0.08, atol=0.03 * dR[0, 0])
 
 
+@pytest.mark.parametrize("share, mixed", [(1.0, False), (0.5, False), (0.0, False), (0.5, True)])
+def test_the_arc_mean_is_that_of_a_velocity_turned_with_the_heading(share, mixed):
+    # Independent oracle (scipy's Rotation): a car at 3 m/s with a 30 mrad heading sigma
+    # whose velocity the INS turned by `share` of the heading error (mixed: all of one part
+    # of it, `share` of its variance, none of the rest), as the first acceleration turns it
+    # with the start's heading error. The body velocity's mean innovation, over the draws,
+    # against the kernel's prediction from the additive error's covariance (the filter's
+    # P): with the arc, exact for every share; the tangent's mean (`mean`) only where the
+    # velocity is not turned at all. Turned in full, the body velocity is exact, and the
+    # tangent's mean is that of an attitude turned alone with the sign reversed.
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(11)
+    q = attitude.quat_from_euler(0.02, -0.03, 1.1)
+    C = attitude.dcm_from_quat(q)
+    v_n = C @ np.array([3.0, 0.0, 0.0])
+    x = sd.initial_state(0.6, 0.2, 50.0, v_n, q)
+    n, sig = 400_000, 0.03
+    psi = np.zeros((n, 3))
+    psi[:, :2] = rng.normal(0.0, 0.002, (n, 2))  # the tilt, which the velocity does not share
+    if mixed:
+        shared = rng.normal(0.0, sig * np.sqrt(share), n)
+        psi[:, 2] = shared + rng.normal(0.0, sig * np.sqrt(1.0 - share), n)
+    else:
+        shared = share * rng.normal(0.0, sig, n)
+        psi[:, 2] = shared / share if share else rng.normal(0.0, sig, n)
+    turn = np.zeros((n, 3))
+    turn[:, 2] = shared
+    v_true = Rotation.from_rotvec(turn).apply(v_n)
+    C_true = Rotation.from_rotvec(psi).as_matrix() @ C
+    y = (C.T @ v_n)[None, :] - np.einsum("nji,nj->ni", C_true, v_true)  # predicted - true
+    P = np.diag(np.r_[[1.0] * 3, [0.0] * 3, [0.0] * 3, [1e-4] * 6])
+    P[3:9, 3:9] = np.cov(np.c_[v_n - v_true, psi].T)  # the additive error's covariance
+    meas = ms.BodyVelocity((0, 1, 2), 0.05, (0.0, 0.0, 0.0))
+    dy_arc, _ = meas.second_order(x, P, var_w=0.0, arc_w=1.0)
+    dy_mean, _ = meas.second_order(x, P, var_w=0.0)
+    left = 1.0 - share if mixed else (1.0 - share) ** 2  # E[(psi - phi)^2] / sigma^2
+    expected = 0.5 * 3.0 * left * sig**2
+    assert y[:, 0].mean() == pytest.approx(expected, abs=2e-5)  # the draws: v (psi - phi)^2 / 2
+    assert abs(y[:, 0].mean() + dy_arc[0]) <= 2e-5 + 0.03 * expected
+    se = y.std(0) / np.sqrt(n)  # across and down: first order, zero mean, wide spread
+    assert np.all(np.abs(y.mean(0) + dy_arc)[1:] <= 4.0 * se[1:])
+    if share == 0.0:
+        assert np.allclose(dy_mean, dy_arc)  # nothing turned: no arc
+    if share == 1.0:
+        assert dy_mean[0] == pytest.approx(0.5 * 3.0 * sig**2, rel=0.05)  # the turned-off sign
+        assert abs(dy_arc[0]) < 0.03 * abs(dy_mean[0])
+
+
 def test_velocity_second_order_covariance_is_that_of_the_exact_rotation():
     # Where the body velocity is held, v_true = exp([psi x]) v^ (C_true = exp([psi x]) C).
     # Independent oracle: draw psi ~ N(0, P_psi), turn v^ with scipy's Rotation, take the
