@@ -167,6 +167,11 @@ class NavConfig:
         False, "run the paper's pre-filter (eq. 9-12) on the calibrated samples"
     )
     aids: str = param("none", "aid set: none, paper, zupt, nhc, odo, gnss, mark, or a+b+c")
+    error_model: str = param(
+        "", "sensor profile whose error model the filter assumes, a name or a TOML path ('': "
+        "the sensor's own): a filter told another IMU than the one it gets (the samples' "
+        "delays and the trial's imu.json stay the sensor's)",
+    )  # fmt: skip
     vertical: str = param(
         "damped", "vertical channel: free, damped or hold", choices=("free", "damped", "hold")
     )
@@ -241,7 +246,7 @@ class NavConfig:
     )  # fmt: skip
 
     def validate(self) -> None:
-        """Check the aid set, the estimated parameters and the second order."""
+        """Check the aid set, the estimated parameters, the second order, the error model."""
         from ins.aids import (
             AID_PARAMS,
             AIDS,
@@ -265,6 +270,13 @@ class NavConfig:
                 parse(getattr(self, key))
             except ValueError:
                 raise ConfigError(f"nav.{key}", getattr(self, key), expected) from None
+        if self.error_model:
+            from bench.sensors.profile import profile_names, profile_path
+
+            if profile_path(self.error_model) is None:
+                raise ConfigError("nav.error_model", self.error_model,
+                                  "'' (the sensor's own), one of "
+                                  f"{', '.join(profile_names())} or a TOML path")  # fmt: skip
         from ins.pipeline import parse_options
 
         # the windows and the pre-filter, by the navigation's own checks, here so that a bad

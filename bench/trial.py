@@ -143,7 +143,12 @@ def run_bench(scenario: Scenario, seed: int, progress: Any = None) -> BenchRun:
     chain = chain_mod.chain_for(scenario.sensor, seed, truth.dt)
     samples = chain.process(inertial.true_imu(truth))
     aux = aiding_data(scenario, truth, seed, chain.profile)
-    return BenchRun(scenario, seed, truth, samples, chain.profile, chain.error_model(), aux)
+    em = chain.error_model()
+    if scenario.nav.error_model:  # the filter told another IMU than it gets
+        from bench.sensors.profile import load_profile
+
+        em = load_profile(scenario.nav.error_model).error_model(truth.dt)
+    return BenchRun(scenario, seed, truth, samples, chain.profile, em, aux)
 
 
 def navigate_bench(bench: BenchRun, aids: str | None = None, record_cov: bool = False) -> Any:

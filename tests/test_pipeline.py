@@ -449,3 +449,27 @@ def test_samples_put_back_for_dropped_ones_are_no_evidence_at_the_start():
     np.testing.assert_allclose(r1.alignment.rpy, oracle.rpy, rtol=0, atol=1e-15)
     counted = run(0.3, mark=False)
     assert np.abs(counted.alignment.rpy - r1.alignment.rpy).max() > 1e-4
+
+
+def test_the_filter_may_be_told_another_imu_than_it_gets():
+    """nav.error_model: the samples stay the sensor's own, the filter assumes the named
+    profile's error model (the study of a filter tuned for another grade)."""
+    from bench.sensors.profile import load_profile
+
+    ideal = ["sensor.profile=ideal"]
+    own = trial.run_bench(load_scenario("static-60", ideal), 3, progress=lambda f: None)
+    told_sc = load_scenario("static-60", [*ideal, "nav.error_model=paper-matched"])
+    told = trial.run_bench(told_sc, 3, progress=lambda f: None)
+    assert np.array_equal(own.samples.gyro, told.samples.gyro)
+    assert np.array_equal(own.samples.accel, told.samples.accel)
+    assert told.error_model == load_profile("paper-matched").error_model(told.truth.dt)
+    assert own.error_model == load_profile("ideal").error_model(own.truth.dt)
+    runs = [trial.navigate_bench(b, "zupt") for b in (own, told)]
+    # the same exact samples, a noisier model: the filter claims a wider gyro bias (its
+    # sigma at the end; the paper gyro's drifts), the error stays as small
+    s_own, s_told = (r.extras["result"].sigma[-1, 12:15] for r in runs)
+    assert np.all(s_told > 10 * s_own)
+    assert trial.score_run(told, runs[1], "zupt")["twodrms_m"] < 0.05
+    expected = "nav.error_model = 'bogus': expected '' \\(the sensor's own\\), one of bmi088"
+    with pytest.raises(ConfigError, match=expected):
+        load_scenario("static-60", ["nav.error_model=bogus"])
