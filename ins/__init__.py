@@ -47,9 +47,6 @@ __version__ = "0.1.0"
 import os as _os
 from pathlib import Path as _Path
 
-#: how long a numba cache of other sources is kept beside the current one, s
-_NUMBA_CACHE_KEEP_S = 86400.0
-
 
 def numba_cache_dir(root: _Path | None = None) -> _Path:
     """Return where the numba kernels of ``ins``'s current sources keep their compiled code.
@@ -60,7 +57,8 @@ def numba_cache_dir(root: _Path | None = None) -> _Path:
     silently. So the cache lives in a folder named by a hash of every ``ins`` source
     (``__pycache__/numba-<hash>`` beside them, or ``~/.cache/insbench`` where the package
     cannot be written): other sources, another folder. A ``NUMBA_CACHE_DIR`` that the
-    user sets wins.
+    user sets wins. The kernels' modules import numba through :mod:`ins._numba`, which
+    points it there; ``import ins`` alone loads no numba.
     """
     import hashlib
 
@@ -73,28 +71,3 @@ def numba_cache_dir(root: _Path | None = None) -> _Path:
     if not _os.access(base if base.is_dir() else here, _os.W_OK):
         base = _Path.home() / ".cache" / "insbench"
     return base / name
-
-
-def _key_numba_cache() -> None:
-    """Point numba's cache at :func:`numba_cache_dir` (before any kernel is declared)."""
-    import time
-
-    from numba.core import config
-
-    if getattr(config, "CACHE_DIR", ""):  # NUMBA_CACHE_DIR: the user's
-        return
-    path = numba_cache_dir()
-    setattr(config, "CACHE_DIR", str(path))  # noqa: B010 (numba's config is untyped)
-    try:  # the caches of other sources, unused for a day
-        path.mkdir(parents=True, exist_ok=True)
-        _os.utime(path)  # used now
-        for old in path.parent.glob("numba-*"):
-            if old != path and time.time() - old.stat().st_mtime > _NUMBA_CACHE_KEEP_S:
-                import shutil
-
-                shutil.rmtree(old, ignore_errors=True)
-    except OSError:
-        pass
-
-
-_key_numba_cache()

@@ -48,10 +48,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from ins._numba import numba
 from ins.kalman import cholesky_inplace, cholesky_solve_inplace, sparse_left_mul
 from ins.measurements import BG, DR, DV, N_STATES, PSI
 

@@ -126,11 +126,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ins import attitude, earth
+from ins._numba import numba
 from ins.consider import (
     GNSS_ERR,
     N_CONSIDER,

@@ -37,11 +37,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ins import attitude, earth
+from ins._numba import numba
 from ins.strapdown import radii_jit
 
 Array = NDArray[np.float64]

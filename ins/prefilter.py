@@ -38,11 +38,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ins import kalman
+from ins._numba import numba
 
 Array = NDArray[np.float64]
 

@@ -59,7 +59,15 @@ def test_the_numba_cache_follows_every_ins_source(tmp_path):
 
 
 def test_importing_ins_points_numba_at_that_folder_unless_the_user_did(tmp_path):
-    code = "import ins, numba.core.config as c; print(c.CACHE_DIR); print(ins.numba_cache_dir())"
+    # ``import ins`` alone loads no numba (a CLI's --help, ins.atomic); the kernels' modules
+    # point it at the folder as they import it (ins._numba)
+    light = "import sys, ins, ins.atomic; print('numba' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", light], capture_output=True, text=True,
+                          check=True).stdout.strip() == "False"  # fmt: skip
+    code = (
+        "import ins, ins.errorstate, numba.core.config as c; print(c.CACHE_DIR); "
+        "print(ins.numba_cache_dir())"
+    )
     env = {k: v for k, v in __import__("os").environ.items() if k != "NUMBA_CACHE_DIR"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, env=env).stdout.split("\n")  # fmt: skip
