@@ -434,6 +434,7 @@ def nis_epoch_values(
     per: Sequence[dict[str, Any]], per_spacing: int = 4
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`nis_epochs` before the average: times (e,) s and each run's NIS (runs, e)."""
+    from ins.aids import latest_within
     ts = [np.asarray(x["t"], float) for x in per]
     if not ts or any(t.size == 0 for t in ts):
         return np.zeros(0), np.zeros((len(ts), 0))
@@ -447,9 +448,8 @@ def nis_epoch_values(
     ok = np.ones(grid.size, bool)
     tol = 1e-6 * width  # stamps on the grid count as at it
     for i, (t, x) in enumerate(zip(ts, per, strict=True)):
-        j = np.searchsorted(t, grid + tol, side="right") - 1
-        jc = np.maximum(j, 0)
-        ok &= (j >= 0) & (grid - t[jc] < width - tol)
+        jc, fresh = latest_within(grid, t, width, tol)
+        ok &= fresh
         vals[i] = np.abs(np.asarray(x["nis"], float))[jc]
     return grid[ok], vals[:, ok]
 

@@ -338,6 +338,24 @@ def sample_index(
     return kept, j[kept]
 
 
+def latest_within(
+    t: ArrayLike, t_events: ArrayLike, hold: float, tol: float
+) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
+    """``(index, fresh)`` (n,): each time's latest event at or before it, and whether it holds.
+
+    ``t_events`` (m,) increasing, on the clock of ``t`` (n,); an event within ``tol`` after
+    a time counts as at it. ``index`` is that event's (0 where there is none), ``fresh``
+    whether there is one and it is less than ``hold`` old, or at the time itself (so a
+    ``hold`` of 0 keeps an event at its own time only). ``m`` must be at least 1.
+    """
+    t = np.asarray(t, float)
+    te = np.asarray(t_events, float).reshape(-1)
+    i = np.searchsorted(te, t + tol, side="right") - 1
+    ic = np.maximum(i, 0)
+    age = t - te[ic]
+    return ic, (i >= 0) & ((age < hold - tol) | (np.abs(age) <= tol))
+
+
 def gyro_sample_sigma(model: ImuErrorModel, dt: float) -> Array:
     """Std (3,) rad/s of the white noise in one gyro sample: the model's, else ``N/sqrt(dt)``."""
     return np.asarray(model.sample_sigmas(dt)[0], float)
@@ -460,10 +478,8 @@ def wheels_standing(t: ArrayLike, t_odo: ArrayLike, zero: ArrayLike) -> NDArray[
         return np.zeros(t.size, bool)
     hold = float(np.median(np.diff(to))) if to.size > 1 else 0.0
     tol = 1e-9 * max(1.0, float(np.max(np.abs(t))))
-    i = np.searchsorted(to, t + tol, side="right") - 1
-    ic = np.maximum(i, 0)
-    age = t - to[ic]
-    return (i >= 0) & z[ic] & ((age < hold - tol) | (np.abs(age) <= tol))
+    i, fresh = latest_within(t, to, hold, tol)
+    return fresh & z[i]
 
 
 def build_schedule(

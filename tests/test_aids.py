@@ -1864,3 +1864,13 @@ def test_the_tick_model_chains_each_reading_to_the_applied_one_before_it():
     with pytest.raises(ValueError, match="odo_noise = 'dots': expected one of white, ticks"):
         aids.build_schedule("zupt+odo", t, np.zeros((n, 3)), accel, MODEL, standstill=still,
                             odometer=odo, config=aids.AidConfig(odo_noise="dots"))
+
+
+def test_latest_within_holds_each_event_for_its_hold_and_no_longer():
+    t = np.arange(10.0)
+    i, fresh = aids.latest_within(t, [2.0, 5.0], hold=2.0, tol=1e-9)
+    assert i.tolist() == [0, 0, 0, 0, 0, 1, 1, 1, 1, 1]
+    # before the first event: none; events hold 2 s (not 2 s itself); a gap: none
+    assert fresh.tolist() == [False, False, True, True, False, True, True, False, False, False]
+    _, at_once = aids.latest_within(t, [2.0 + 1e-12], hold=0.0, tol=1e-9)
+    assert at_once.tolist() == [t_ == 2.0 for t_ in t]  # within tol after a time: at it
