@@ -429,7 +429,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_perf(args: argparse.Namespace) -> int:
     from bench import perf
+    from ins.atomic import check_writable
 
+    check_writable(args.out)  # before minutes of benchmarks
     perf.run(Path(args.out), quick=args.quick)
     return 0
 

@@ -47,7 +47,24 @@ def check_writable(*paths: str | Path) -> None:
                     raise ValueError(f"{parent}: is a file; expected a directory for {path}")
                 if not os.access(parent, os.W_OK):
                     raise ValueError(f"{parent}: not writable; cannot create {path}")
+                _probe(parent, path)
                 break
+
+
+def _probe(folder: Path, path: Path) -> None:
+    """Create and delete a file in ``folder``: the permission bits do not tell everything.
+
+    A read-only mount, or a pseudo file system such as /proc, passes ``os.access`` for
+    root and refuses the file only when it is made.
+    """
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".probe.", suffix=".tmp")
+    except OSError as exc:
+        raise ValueError(
+            f"{folder}: cannot create a file there ({exc.strerror or exc}); cannot create {path}"
+        ) from None
+    os.close(fd)
+    os.unlink(name)
 
 
 def _umask() -> int:

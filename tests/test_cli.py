@@ -287,6 +287,33 @@ def test_check_writable_accepts_new_paths_and_names_the_bad_one(tmp_path):
         check_writable(tmp_path / "f" / "out.json")
     with pytest.raises(ValueError, match="is a directory"):
         check_writable(tmp_path)
+    assert not list(tmp_path.rglob(".probe.*"))  # the probes leave nothing behind
+
+
+def test_check_writable_refuses_a_folder_that_takes_no_file_whatever_its_mode_says(
+    tmp_path, monkeypatch
+):
+    """A read-only mount or /proc passes os.access for root: the check makes a file."""
+    import tempfile
+
+    from ins.atomic import check_writable
+
+    def refuse(*args, **kwargs):
+        raise OSError(30, "Read-only file system")
+
+    monkeypatch.setattr(tempfile, "mkstemp", refuse)
+    with pytest.raises(ValueError, match=r"cannot create a file there \(Read-only file system\)"):
+        check_writable(tmp_path / "new" / "metrics.json")
+    assert not (tmp_path / "new").exists()  # nothing made
+
+
+def test_perf_refuses_an_unwritable_out_before_the_benchmarks(tmp_path, capsys):
+    from bench.cli import main
+
+    (tmp_path / "f").write_text("")
+    assert main(["perf", "--quick", "--out", str(tmp_path / "f" / "perf.json")]) == 2
+    err = capsys.readouterr().err
+    assert "f: is a file; expected a directory" in err and err.count("\n") == 1, err
 
 
 def test_malformed_toml_is_one_line_without_traceback(tmp_path):
