@@ -459,6 +459,8 @@ def read_imu_csv(path: str | Path, max_gap_s: float = 0.0, rate_tol: float = RAT
     path = Path(path)
     if path.is_dir():
         path = path / "imu.csv"
+    if not path.is_file():
+        raise LogError(f"{path}: no such file; expected a bench log (imu.csv, or its folder)")
     jpath = path.with_name("imu.json")
     if not jpath.is_file():
         raise LogError(

@@ -873,3 +873,12 @@ def test_compare_refuses_a_folder_without_results_or_seeds_in_common(tmp_path, c
     assert err.count("\n") == 1 and "none: no Monte Carlo results" in err
     assert main(["compare", str(a), str(b)]) == 2
     assert "share no seed: base has seeds 1-2 (2), new 7" in capsys.readouterr().err
+
+
+def test_nav_on_a_csv_without_imu_json_points_at_log_spec(tmp_path, capsys):
+    from bench.cli import main
+
+    (tmp_path / "mylog.csv").write_text("t,gx\n0,1\n")
+    assert main(["nav", str(tmp_path / "mylog.csv"), "--out", str(tmp_path / "n")]) == 2
+    err = capsys.readouterr().err
+    assert "no imu.json beside it" in err and "--log-spec" in err and err.count("\n") == 1, err

@@ -142,6 +142,8 @@ def test_unknown_units_kind_and_other_defects(tmp_path, good_rows):
     (tmp_path / "imu.json").unlink()
     with pytest.raises(insio.LogError, match="no imu.json"):
         insio.read_imu_csv(p)
+    with pytest.raises(insio.LogError, match="no such file"):  # not "no imu.json"
+        insio.read_imu_csv(tmp_path / "missing" / "imu.csv")
     with pytest.raises(insio.LogError, match="no data rows"):
         insio.read_csv_log(_write_csv(tmp_path / "e.csv", HEADER, []), kind="point")
 
