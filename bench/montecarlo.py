@@ -5,6 +5,8 @@ navigates the same samples, so aid sets are compared on identical physics and se
 errors. A seed's result is written atomically to ``DIR/trials/seed-NNNN.json`` as soon as
 it is done, and a rerun skips seeds already there (resume after a kill) when their
 :func:`fingerprint` (scenario, profile file, code) matches; otherwise they are run again.
+A failed seed or Ctrl-C stops the run promptly: the seeds not yet started are dropped, and
+those that finish meanwhile are written before the error goes on.
 
 Consistency: with ``nees=True`` each trial also returns, per aid set, the normalised
 estimation error squared of the position, velocity and attitude blocks at every scored
@@ -21,7 +23,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -360,19 +362,35 @@ def run_mc(
     total = len(seeds)
     if progress:
         progress(len(done) / total)
-    pool = ProcessPoolExecutor(workers) if workers > 1 and len(jobs) > 1 else None
-    results = pool.map(run_seed, jobs) if pool else map(run_seed, jobs)
-    try:
-        for r in results:
-            r["fingerprint"] = stamp
-            done[r["seed"]] = r
-            if out is not None:
-                write_json(seed_file(out, r["seed"]), r)
-            if progress:
-                progress(len(done) / total)
-    finally:
-        if pool:
-            pool.shutdown()
+
+    def keep(r: dict[str, Any]) -> None:
+        r["fingerprint"] = stamp
+        done[r["seed"]] = r
+        if out is not None:
+            write_json(seed_file(out, r["seed"]), r)
+        if progress:
+            progress(len(done) / total)
+
+    if workers == 1 or len(jobs) < 2:
+        for job in jobs:
+            keep(run_seed(job))
+        return [done[s] for s in seeds]
+    with ProcessPoolExecutor(workers) as pool:
+        futures = [pool.submit(run_seed, job) for job in jobs]
+        try:
+            for f in as_completed(futures):  # each seed kept as it finishes, in any order
+                keep(f.result())
+        except BaseException:
+            # A failed seed or Ctrl-C: the seeds not yet started are dropped, and those
+            # under way finish (a terminal's Ctrl-C interrupts them too); what finished is
+            # kept before the error goes on, so a rerun resumes from there.
+            pool.shutdown(wait=True, cancel_futures=True)
+            for f in futures:
+                if f.done() and not f.cancelled() and f.exception() is None:
+                    r = f.result()
+                    if r["seed"] not in done:
+                        keep(r)
+            raise
     return [done[s] for s in seeds]
 
 

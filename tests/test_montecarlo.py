@@ -1,6 +1,8 @@
 """The Monte Carlo's consistency metrics: the rotation-consistent velocity error."""
 
 import json
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -472,3 +474,37 @@ def test_load_trials_reads_the_seed_files_in_order_and_names_a_bad_one(tmp_path)
     seed_file(tmp_path, 4).write_text('{"seed": 4}')
     with pytest.raises(ValueError, match="seed-0004.json: not a seed result"):
         load_trials(tmp_path)
+
+
+def _fake_seed(args):
+    """run_mc's worker, faked: seed 2 fails at once, the others take 0.3 s (fork inherits it)."""
+    import time
+
+    from bench.montecarlo import SeedFailed
+
+    scenario, seed, aid_sets, nees = args
+    (Path(os.environ["FAKE_SEED_DIR"]) / f"ran-{seed}").write_text("")
+    if seed == 2:
+        raise SeedFailed(seed, "the physics diverged")
+    time.sleep(0.3)
+    return {"seed": seed, "aids": {a: {"metrics": {"final_error_m": 1.0}} for a in aid_sets}}
+
+
+def test_a_failed_seed_stops_the_pool_and_keeps_what_finished(tmp_path, monkeypatch):
+    """The seeds not yet started are dropped; each seed that finished is written, in any order."""
+    import multiprocessing
+
+    from bench import montecarlo as mc
+    from bench.scenario import load_scenario
+
+    if multiprocessing.get_start_method() != "fork":
+        pytest.skip("the fake worker reaches the pool by fork")
+    monkeypatch.setenv("FAKE_SEED_DIR", str(tmp_path))
+    monkeypatch.setattr(mc, "run_seed", _fake_seed)
+    seeds = list(range(1, 41))
+    with pytest.raises(mc.SeedFailed, match="seed 2: the physics diverged"):
+        mc.run_mc(load_scenario("static-60"), seeds, ["zupt"], tmp_path / "mc", workers=2)
+    ran = {int(p.name.split("-")[1]) for p in tmp_path.glob("ran-*")}
+    written = {int(p.stem.split("-")[1]) for p in (tmp_path / "mc" / "trials").glob("seed-*.json")}
+    assert len(ran) < 15  # the seeds not yet started when seed 2 failed are dropped
+    assert written == ran - {2}  # each seed that finished is kept
