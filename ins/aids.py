@@ -189,8 +189,9 @@ class AidConfig:
     #: left is the body rocking on its springs (the bench car at the IMU, seeds 1-10: 1.1
     #: mm/s rms across in the first half second after a stop, 0.26 mm/s in the next).
     nhc_stopped_sigma_m_s: float = 0.0
-    #: time between NHC updates, s (0: every sample off a standstill). Bounce and slip are
-    #: correlated over 0.1-0.15 s: applied every sample their sigma must be the white
+    #: time between NHC updates, s (0: every sample; off a standstill where the aid set has a
+    #: ZUPT, which measures the whole velocity there; at every sample without one). Bounce
+    #: and slip are correlated over 0.1-0.15 s: applied every sample their sigma must be the white
     #: equivalent and the NIS comes out small; applied farther apart than that, the updates
     #: are nearly independent and the sigma is the error's own rms.
     nhc_interval_s: float = 0.0
@@ -204,8 +205,9 @@ class AidConfig:
     #: longitudinal slip of the driven wheels per forward acceleration, s: the odometer
     #: reads ``v_x + odo_slip_s * a_x`` (the bench car: 0.0029 s; 0 = off)
     odo_slip_s: float = 0.0
-    #: a zero odometer reading is left out where it is the middle of this many zero
-    #: readings in a row (odd; 1: every zero reading; 0: none left out). A wheel that
+    #: with a ZUPT in the aid set, a zero odometer reading is left out where it is the middle
+    #: of this many zero readings in a row (odd; 1: every zero reading; 0: none left out),
+    #: and at a detected standstill always (without a ZUPT all stay). A wheel that
     #: crosses no tick boundary for that long creeps or stands: the reading's error is that
     #: creep (mostly zero), not the tick quantisation its sigma describes (NIS 0.01-0.1 at
     #: the stops' edges, where the detector's centred window still sees the motion).
@@ -544,9 +546,12 @@ def build_schedule(
     if "zupt" in names:
         s.zaru_flag[:] = _spaced_within_runs(still, _every(config, "zaru_interval_s", dt))
         s.zaru_sigma = np.hypot(s.gyro_sigma, config.zaru_extra_rad_s)
+    # What a standstill holds is the ZUPT's to measure, where the aid set has one (paper,
+    # zupt); without one the NHC and the odometer's zero readings say it there too.
+    zupt = bool(names & {"paper", "zupt"})
     if "nhc" in names:
         every = _every(config, "nhc_interval_s", dt)
-        s.nhc_flag[:] = np.logical_not(still) & (np.arange(n) % every == 0)
+        s.nhc_flag[:] = (np.logical_not(still) if zupt else True) & (np.arange(n) % every == 0)
         s.nhc_sigma = np.asarray(config.nhc_sigma_m_s, float)
         s.nhc_sigma_speed = np.asarray(config.nhc_sigma_per_speed, float)
         s.nhc_sigma_rate = np.asarray(config.nhc_sigma_per_rate, float)
@@ -561,13 +566,17 @@ def build_schedule(
         kept, j = sample_index(t, np.asarray(odometer.t, float) + config.imu_delay_s, tol)
         speed = np.asarray(odometer.speed, float).reshape(-1)
         creep = zero_runs(speed, config.odo_zero_run)
-        s.odo_flag[j] = ~creep[kept]
         s.odo_z[j] = speed[kept]
         # A zero reading at a standstill is left to the ZUPT, which measures the whole
         # velocity: a wheel that does not turn has no tick-quantisation error, so its
         # sigma would be far too large (NIS 0.05 of 1 at the stops). So is one amid zero
-        # readings off a standstill (AidConfig.odo_zero_run).
-        s.odo_flag = s.odo_flag & ~(still & (s.odo_z == 0.0))
+        # readings off a standstill (AidConfig.odo_zero_run). Without a ZUPT they are
+        # the only word on the standing car's speed, and stay.
+        if zupt:
+            s.odo_flag[j] = ~creep[kept]
+            s.odo_flag = s.odo_flag & ~(still & (s.odo_z == 0.0))
+        else:
+            s.odo_flag[j] = True
         if "nhc" in names and config.nhc_stopped_sigma_m_s > 0.0:
             standing = wheels_standing(t, t[j], creep[kept])
             s.nhc_lat_sigma[standing & ~still] = float(config.nhc_stopped_sigma_m_s)

@@ -1002,8 +1002,17 @@ def test_schedule_wiring(drive):
     alone[n // 2 :: 4] = 0.0  # isolated zero readings on the move are kept
     alone[:3] = 0.0  # a run of three: the middle one goes, and the first (before the log)
     odo0 = aids.OdometerData(t=t + 0.01, speed=alone, sigma=0.1)
-    s0, _ = aids.build_schedule("odo", t, gyro, accel, MODEL, odometer=odo0)
+    moving = np.zeros(n, bool)
+    s0, _ = aids.build_schedule("zupt+odo", t, gyro, accel, MODEL, standstill=moving, odometer=odo0)
     assert np.array_equal(np.flatnonzero(~s0.odo_flag), [0, 1])
+    # Without a ZUPT in the set nothing else says the standing car stands: the odometer's
+    # zero readings stay, at a standstill and amid zeros, and the NHC holds there too.
+    for name in ("odo", "nhc+odo"):
+        s0, _ = aids.build_schedule(name, t, gyro, accel, MODEL, standstill=still, odometer=zero)
+        assert s0.odo_flag.all(), name
+    s0, _ = aids.build_schedule("nhc+odo", t, gyro, accel, MODEL, standstill=still, odometer=zero)
+    s1, _ = aids.build_schedule("zupt+nhc", t, gyro, accel, MODEL, standstill=still)
+    assert s0.nhc_flag[still].all() and not s1.nhc_flag[still].any() and s1.nhc_flag[~still].all()
     late = aids.AidConfig(imu_delay_s=DT)  # an IMU one sample behind: odometer applied later
     s2, _ = aids.build_schedule("odo", t, gyro, accel, MODEL, odometer=odo, config=late)
     assert np.array_equal(np.flatnonzero(s2.odo_flag), np.arange(1, n, 2))
