@@ -395,9 +395,18 @@ def _cmd_mc(args: argparse.Namespace) -> int:
         from bench.plot_mc import plot_consistency
 
         for a in aid_sets:
-            if a != "none":
+            if a != "none" and "consistency" in summary["aids"][a]:  # some run did not diverge
                 plot_consistency(out / f"consistency_{a}.png", results, a)
     sys.stdout.write("\n".join(lines) + "\n")
+    for a, summ in summary["aids"].items():
+        if "diverged" in summ:  # a result, not a failure: said where it cannot be missed
+            d = summ["diverged"]
+            pairs = zip(d["seeds"][:3], d["at_s"][:3], strict=True)
+            first = ", ".join(f"seed {s} at {t:.2f} s" for s, t in pairs)
+            sys.stderr.write(
+                f"insbench mc: {a}: the navigation diverged on {len(d['seeds'])} of {d['of']} "
+                f"seeds ({first}{', ...' if len(d['seeds']) > 3 else ''})\n"
+            )
     return 0
 
 

@@ -225,7 +225,9 @@ class SeedFailed(BenchFailure):
 def run_seed(args: tuple[Any, int, Sequence[str], bool]) -> dict[str, Any]:
     """One seed: drive and sense once, navigate with every aid set; plain-data result.
 
-    A failure of the drive or of a navigation raises :class:`SeedFailed`, naming the seed.
+    A failure of the drive raises :class:`SeedFailed`, naming the seed. A navigation that
+    diverges (``ins.errors.NavigationDiverged``) is that aid set's result: its metrics hold
+    only ``diverged_at_s``, and :func:`summarise` counts it (:data:`DIVERGED`).
     """
     from bench import trial
 
@@ -238,8 +240,10 @@ def run_seed(args: tuple[Any, int, Sequence[str], bool]) -> dict[str, Any]:
     for aids in aid_sets:
         try:
             run = trial.navigate_bench(bench, aids, record_cov=nees and aids != "none")
-        except NavigationDiverged as exc:
-            raise SeedFailed(seed, str(exc)) from exc
+        except NavigationDiverged as exc:  # a result of that aid set, not a failed seed
+            out["aids"][aids] = {"metrics": {"diverged_at_s": exc.time_s, "aids": aids,
+                                             "seed": seed}}  # fmt: skip
+            continue
         entry: dict[str, Any] = {"metrics": trial.score_run(bench, run, aids)}
         if nees and aids != "none":
             series = nees_series(bench, run, stride=2)
@@ -612,8 +616,69 @@ def component_summary(name: str, per: list[dict[str, Any]], p: float = 0.95) -> 
     return out
 
 
+#: the metrics key of a navigation that diverged (:func:`run_seed`): the time, s
+DIVERGED = "diverged_at_s"
+#: the error metrics whose median counts a diverged navigation as the largest error
+ERROR_METRICS = ("twodrms_m", "final_error_m", "drift_pct", "max_error_m")
+
+
+def _median(ms: list[dict[str, Any]], key: str) -> float | None:
+    """Median of ``key`` over the seeds' metrics; a diverged seed is the largest error.
+
+    None where no seed has the key, or where the median falls on diverged seeds (more than
+    half of them diverged). The filter's own figures leave diverged seeds out.
+    """
+    worst = key in ERROR_METRICS
+    v = [m[key] if m.get(key) is not None else np.inf for m in ms
+         if m.get(key) is not None or (worst and DIVERGED in m)]  # fmt: skip
+    if not any(m.get(key) is not None for m in ms):
+        return None
+    med = float(np.median(v))
+    return med if np.isfinite(med) else None
+
+
+def _consistency(runs: list[dict[str, Any]], p: float) -> dict[str, Any]:
+    """NEES/NIS summary of one aid set over its runs' entries (``{"nees", "nis"}`` each)."""
+    from ins.aids import lag1_correlation
+
+    n = min(len(r["nees"]["t"]) for r in runs)
+    regimes = speed_regimes([r["nees"] for r in runs], n) or {}
+    cons: dict[str, Any] = {}
+    for block in (*BLOCKS, VELOCITY_RC):
+        per_run = np.array([r["nees"][block][:n] for r in runs])
+        avg = per_run.mean(axis=0)
+        cons[block] = {"mean": float(np.mean(avg)),
+                       "band_fraction": band_fraction(avg, 3, len(runs), p),
+                       "mean_interval": mean_interval(per_run)}  # fmt: skip
+        for name, m in regimes.items():  # the same share, epochs split by speed
+            cons[block][f"band_fraction_{name}"] = (
+                band_fraction(avg[m], 3, len(runs), p) if m.any() else None
+            )
+    nis_runs = [r["nis"] for r in runs]
+    for name in nis_runs[0]:
+        per = [x[name] for x in nis_runs if name in x]
+        _, per_run = nis_epoch_values(per)
+        vals = per_run.mean(axis=0) if per_run.size else np.zeros(0)
+        dim = per[0]["dim"]
+        cons[f"nis_{name}"] = {
+            "mean": float(np.mean(vals)) if vals.size else None, "dim": dim,
+            "epochs": int(vals.size),
+            "band_fraction": band_fraction(vals, dim, len(per), p) if vals.size else None,
+            "mean_interval": mean_interval(per_run) if vals.size else None,
+        }  # fmt: skip
+        if all("lag1" in x for x in per):  # whiteness, pooled over the seeds
+            cons[f"nis_{name}"]["lag1"] = lag1_correlation([x["lag1"] for x in per], p)
+        if all("components" in x for x in per):
+            cons[f"nis_{name}"]["components"] = component_summary(name, per, p)
+    return cons
+
+
 def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
     """Medians of the metrics per aid set and, where recorded, NEES/NIS band fractions.
+
+    An aid set that diverged on some seeds (:func:`run_seed`) has ``diverged``: those seeds,
+    their times and the count of seeds ``of``. Its error medians count them as the largest
+    errors (:func:`_median`); its paired differences and its consistency leave them out.
 
     Each NIS entry also holds ``lag1``, its innovations' whiteness test pooled over the
     seeds (``ins.aids.lag1_correlation``), where the runs recorded it, and for a type of more
@@ -624,52 +689,27 @@ def summarise(results: list[dict[str, Any]], p: float = 0.95) -> dict[str, Any]:
 
     ``paired`` holds :func:`paired_differences` of the final error and of the 2drms.
     """
-    from ins.aids import lag1_correlation
-
     keys = ("twodrms_m", "final_error_m", "drift_pct", "predicted_twodrms_m", "max_error_m")
     out: dict[str, Any] = {"seeds": [r["seed"] for r in results], "aids": {}}
     for aids in results[0]["aids"]:
-        ms = [r["aids"][aids]["metrics"] for r in results]
+        every = [r["aids"][aids]["metrics"] for r in results]
         summ: dict[str, Any] = {
-            f"median_{k}": float(np.median([m[k] for m in ms if m.get(k) is not None]))
+            f"median_{k}": _median(every, k)
             for k in keys
-            if any(m.get(k) is not None for m in ms)
+            if any(m.get(k) is not None for m in every)
         }
-        upd = _updates_summary([m.get("updates") for m in ms])
+        gone = {r["seed"]: m[DIVERGED] for r, m in zip(results, every, strict=True)
+                if DIVERGED in m}  # fmt: skip
+        if gone:
+            summ["diverged"] = {"seeds": list(gone), "at_s": list(gone.values()),
+                                "of": len(results)}  # fmt: skip
+        runs = [r["aids"][aids] for r in results if DIVERGED not in r["aids"][aids]["metrics"]]
+        upd = _updates_summary([e["metrics"].get("updates") for e in runs])
         if upd:
             summ["updates"] = upd
-        if "nees" in results[0]["aids"][aids]:
-            n = min(len(r["aids"][aids]["nees"]["t"]) for r in results)
-            regimes = speed_regimes([r["aids"][aids]["nees"] for r in results], n) or {}
-            cons: dict[str, Any] = {}
-            for block in (*BLOCKS, VELOCITY_RC):
-                per_run = np.array([r["aids"][aids]["nees"][block][:n] for r in results])
-                avg = per_run.mean(axis=0)
-                cons[block] = {"mean": float(np.mean(avg)),
-                               "band_fraction": band_fraction(avg, 3, len(results), p),
-                               "mean_interval": mean_interval(per_run)}
-                for name, m in regimes.items():  # the same share, epochs split by speed
-                    cons[block][f"band_fraction_{name}"] = (
-                        band_fraction(avg[m], 3, len(results), p) if m.any() else None
-                    )
-            nis_runs = [r["aids"][aids]["nis"] for r in results]
-            for name in nis_runs[0]:
-                per = [x[name] for x in nis_runs if name in x]
-                _, per_run = nis_epoch_values(per)
-                vals = per_run.mean(axis=0) if per_run.size else np.zeros(0)
-                dim = per[0]["dim"]
-                cons[f"nis_{name}"] = {
-                    "mean": float(np.mean(vals)) if vals.size else None, "dim": dim,
-                    "epochs": int(vals.size),
-                    "band_fraction": band_fraction(vals, dim, len(per), p) if vals.size else None,
-                    "mean_interval": mean_interval(per_run) if vals.size else None,
-                }  # fmt: skip
-                if all("lag1" in x for x in per):  # whiteness, pooled over the seeds
-                    cons[f"nis_{name}"]["lag1"] = lag1_correlation([x["lag1"] for x in per], p)
-                if all("components" in x for x in per):
-                    cons[f"nis_{name}"]["components"] = component_summary(name, per, p)
-            summ["consistency"] = cons
-            axes = axis_summary([r["aids"][aids]["nees"] for r in results], p)
+        if runs and "nees" in runs[0]:
+            summ["consistency"] = _consistency(runs, p)
+            axes = axis_summary([e["nees"] for e in runs], p)
             if axes:
                 summ["consistency_axes"] = axes
         out["aids"][aids] = summ
@@ -724,7 +764,9 @@ def compare_runs(
     mean on either side (:func:`summarise`). ``same_drives`` counts the seeds whose drive
     is the same in both (equal distance driven: a change of the filter or the aids keeps
     it; one of the car, the course or the seed does not), ``same_results`` those whose
-    stored results are of the same scenario and code (:func:`fingerprint`), and
+    stored results are of the same scenario and code (:func:`fingerprint`), an aid set's
+    ``diverged`` how many seeds its navigation diverged on in either run (where any did;
+    its paired rows leave them out), and
     ``versions_base`` / ``versions_new`` how many fingerprints each run's seeds carry (more
     than one: a folder rerun with other settings and stopped before it ended). ValueError when
     the runs share no seed or no aid set.
@@ -795,5 +837,9 @@ def compare_runs(
                 for k in cb
                 if k in cn
             }  # fmt: skip
+        gone = {side: len(summ[a]["diverged"]["seeds"])
+                for side, summ in (("base", summ_b), ("new", summ_n)) if "diverged" in summ[a]}
+        if gone:  # the paired rows leave these seeds out
+            entry["diverged"] = {"base": gone.get("base", 0), "new": gone.get("new", 0)}
         out["aids"][a] = entry
     return out

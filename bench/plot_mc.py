@@ -27,7 +27,9 @@ def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str)
     from ins import detect
     from ins.atomic import atomic_write
 
-    runs = [r["aids"][aids] for r in results]
+    runs = [r["aids"][aids] for r in results if "nees" in r["aids"][aids]]  # not diverged
+    if not runs:
+        raise ValueError(f"{aids}: no run with a NEES record (each diverged?)")
     n = min(len(r["nees"]["t"]) for r in runs)
     t = np.asarray(runs[0]["nees"]["t"][:n])
     nis_names = sorted(set().union(*(r.get("nis", {}).keys() for r in runs)))

@@ -176,8 +176,19 @@ def aid_table(summary: dict[str, Any], columns: tuple[str, ...]) -> list[str]:
     ]
     for a, v in summary["aids"].items():
         cells = [_fmt(v.get(AID_COLUMNS[c][1])) for c in columns]
-        lines.append(f"| {a} | " + " | ".join(cells) + f" | {paired_cell(paired.get(a))} |")
+        lines.append(f"| {diverged_label(a, v)} | " + " | ".join(cells)
+                     + f" | {paired_cell(paired.get(a))} |")  # fmt: skip
     return lines
+
+
+def diverged_label(aids: str, summ: dict[str, Any]) -> str:
+    """Return an aid set's row label, with on how many seeds its navigation diverged, if any.
+
+    Its medians count those seeds as the largest errors (``-`` where they are the median);
+    its paired differences leave them out.
+    """
+    d = summ.get("diverged")
+    return f"{aids} (diverged on {len(d['seeds'])} of {d['of']})" if d else aids
 
 
 #: row labels of :func:`compare_table`, by ``bench.montecarlo.COMPARED`` key
@@ -214,6 +225,12 @@ def compare_table(cmp: dict[str, Any]) -> list[str]:
         "|---|---|---|---|---|",
     ]
     for a, e in cmp["aids"].items():
+        if "diverged" in e:
+            d = e["diverged"]
+            lines.insert(
+                1, f"{a}: the navigation diverged on {d['base']} seeds in base, {d['new']} in "
+                "new; the rows below leave those seeds out."
+            )
         for key, label in COMPARE_LABELS.items():
             if key in e:
                 v = e[key]

@@ -508,3 +508,58 @@ def test_a_failed_seed_stops_the_pool_and_keeps_what_finished(tmp_path, monkeypa
     written = {int(p.stem.split("-")[1]) for p in (tmp_path / "mc" / "trials").glob("seed-*.json")}
     assert len(ran) < 15  # the seeds not yet started when seed 2 failed are dropped
     assert written == ran - {2}  # each seed that finished is kept
+
+
+def _diverged(r, aids, t=120.0):
+    """``r`` with aid set ``aids`` diverged at ``t``, as run_seed records it."""
+    r["aids"][aids] = {"metrics": {"diverged_at_s": t, "aids": aids, "seed": r["seed"]}}
+    return r
+
+
+def test_a_diverged_aid_set_counts_as_the_largest_error_and_leaves_the_consistency():
+    from bench.montecarlo import compare_runs, summarise
+    from bench.report import aid_table
+
+    rng = np.random.default_rng(5)
+    runs = [_seed_result(s, {"zupt": 2.0, "odo": 1.0}, rng, nees=True) for s in range(1, 8)]
+    whole = summarise(runs)["aids"]["odo"]
+    for s in (2, 5):
+        _diverged(runs[s - 1], "odo", t=100.0 + s)
+    summ = summarise(runs)
+    odo = summ["aids"]["odo"]
+    assert odo["diverged"] == {"seeds": [2, 5], "at_s": [102.0, 105.0], "of": 7}
+    kept = [r for r in runs if r["seed"] not in (2, 5)]
+    finals = sorted(r["aids"]["odo"]["metrics"]["final_error_m"] for r in kept)
+    assert odo["median_final_error_m"] == pytest.approx(finals[3])  # 5 values, 2 infinite: the 4th
+    assert odo["median_final_error_m"] > np.median(finals)  # not the median of the rest
+    assert summ["paired"]["final_error_m"]["odo"]["n"] == 5  # paired over the seeds that have both
+    # the consistency over the five runs that have a record: their own band
+    assert odo["consistency"] == summarise(kept)["aids"]["odo"]["consistency"]
+    assert odo["consistency"] != whole["consistency"]
+    assert aid_table(summ, ("final",))[3].startswith("| odo (diverged on 2 of 7) | ")
+    base = json.loads(json.dumps(kept))  # a copy: the seeds below diverge in "new" only
+    for s in (1, 3, 4, 6):  # most seeds diverged: no median to give
+        _diverged(runs[s - 1], "odo")
+    gone = summarise(runs)["aids"]["odo"]
+    assert gone["median_final_error_m"] is None and len(gone["diverged"]["seeds"]) == 6
+    cmp = compare_runs(base, runs)
+    assert cmp["aids"]["odo"]["diverged"] == {"base": 0, "new": 4}  # of the 5 common seeds
+    assert cmp["aids"]["odo"]["final_error_m"]["n"] == 1  # the one both have
+
+
+def test_run_seed_records_a_diverged_navigation_as_that_aid_sets_result(monkeypatch):
+    from bench import montecarlo as mc
+    from bench import trial
+    from ins.errors import NavigationDiverged
+
+    def navigate(bench, aids, record_cov=False):
+        if aids == "odo":
+            raise NavigationDiverged(120.5, aids)
+        return "run"
+
+    monkeypatch.setattr(trial, "run_bench", lambda scenario, seed, progress=None: "bench")
+    monkeypatch.setattr(trial, "navigate_bench", navigate)
+    monkeypatch.setattr(trial, "score_run", lambda bench, run, aids: {"final_error_m": 1.0})
+    r = mc.run_seed((None, 3, ("zupt", "odo"), False))
+    assert r["aids"]["zupt"]["metrics"] == {"final_error_m": 1.0}
+    assert r["aids"]["odo"]["metrics"] == {"diverged_at_s": 120.5, "aids": "odo", "seed": 3}
