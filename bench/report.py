@@ -35,7 +35,7 @@ def _mc(
         from bench.plot_mc import plot_consistency
 
         for a in aids:  # beside report.md; named relative to it
-            if a != "none":
+            if a != "none" and "consistency" in summary["aids"][a]:  # not diverged on all
                 fig = plot_consistency(out.parent.parent / f"consistency_{a}.png", results, a)
                 summary.setdefault("figures", []).append(fig.name)
     return summary
