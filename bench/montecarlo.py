@@ -791,11 +791,11 @@ def compare_runs(
         return [{"seed": s, "aids": {a: runs[s]["aids"][a] for a in aids}} for s in seeds]
 
     summ_b, summ_n = summarise(keep(sb), p)["aids"], summarise(keep(sn), p)["aids"]
-    dist = [
-        (sb[s]["aids"][aids[0]]["metrics"].get("distance_m"),
-         sn[s]["aids"][aids[0]]["metrics"].get("distance_m"))
-        for s in seeds
-    ]  # fmt: skip
+    def distance(r: dict[str, Any]) -> float | None:  # any aid set's (one may have diverged)
+        return next((e["metrics"]["distance_m"] for e in r["aids"].values()
+                     if e["metrics"].get("distance_m") is not None), None)  # fmt: skip
+
+    dist = [(distance(sb[s]), distance(sn[s])) for s in seeds]
     out: dict[str, Any] = {
         "seeds": seeds,
         "only_base": sorted(set(sb) - set(sn)),

@@ -544,6 +544,9 @@ def test_a_diverged_aid_set_counts_as_the_largest_error_and_leaves_the_consisten
     assert gone["median_final_error_m"] is None and len(gone["diverged"]["seeds"]) == 6
     cmp = compare_runs(base, runs)
     assert cmp["aids"]["odo"]["diverged"] == {"base": 0, "new": 4}  # of the 5 common seeds
+    assert cmp["same_drives"] == 5  # the drive is told by an aid set that did not diverge
+    first = compare_runs([_diverged(r, "zupt") for r in json.loads(json.dumps(base))], base)
+    assert first["same_drives"] == 5  # the first aid set diverged: the next one tells
     assert cmp["aids"]["odo"]["final_error_m"]["n"] == 1  # the one both have
 
 
