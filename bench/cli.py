@@ -181,7 +181,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", help="output directory (default: %(default)s)")
     p.set_defaults(func=_cmd_report)
 
-    p = sub.add_parser("mc", help="Monte Carlo: seeds x aid sets, medians and NEES/NIS consistency")
+    p = sub.add_parser(
+        "mc",
+        help="Monte Carlo: seeds x aid sets, medians and NEES/NIS consistency",
+        description="Run seeds of a scenario with several aid sets on all cores. Each seed "
+        "is driven and sensed once and navigated with every aid set; its result is written "
+        "to OUT/trials as it finishes, and a rerun resumes from there. summary.json and "
+        "summary.md hold the medians, the paired differences and, with --nees, the "
+        "consistency. A navigation that diverges is that aid set's result on that seed.",
+    )
     _add_scenario_args(p, default="triangle-3-stops")
     p.add_argument("--seeds", type=int, default=10, help="number of seeds (default: %(default)s)")
     p.add_argument(
