@@ -13,7 +13,8 @@ class NavigationDiverged(RuntimeError):
         self.time_s, self.aids = time_s, aids
         super().__init__(
             f"navigation diverged at t = {time_s:.3f} s (aids {aids}): the solution is no "
-            "longer finite; check the log's samples and its IMU error model"
+            "longer finite; check the log's samples, its IMU error model, and that the aids "
+            "hold every velocity axis (odo alone leaves the lateral one free)"
         )
 
     def __reduce__(self):  # noqa: ANN204 - across a process pool
