@@ -222,6 +222,10 @@ class SeedFailed(BenchFailure):
         return type(self), (self.seed, self.detail)
 
 
+#: the metrics key of a navigation that diverged (:func:`run_seed`): the time, s
+DIVERGED = "diverged_at_s"
+
+
 def run_seed(args: tuple[Any, int, Sequence[str], bool]) -> dict[str, Any]:
     """One seed: drive and sense once, navigate with every aid set; plain-data result.
 
@@ -241,8 +245,7 @@ def run_seed(args: tuple[Any, int, Sequence[str], bool]) -> dict[str, Any]:
         try:
             run = trial.navigate_bench(bench, aids, record_cov=nees and aids != "none")
         except NavigationDiverged as exc:  # a result of that aid set, not a failed seed
-            out["aids"][aids] = {"metrics": {"diverged_at_s": exc.time_s, "aids": aids,
-                                             "seed": seed}}  # fmt: skip
+            out["aids"][aids] = {"metrics": {DIVERGED: exc.time_s, "aids": aids, "seed": seed}}
             continue
         entry: dict[str, Any] = {"metrics": trial.score_run(bench, run, aids)}
         if nees and aids != "none":
@@ -616,8 +619,6 @@ def component_summary(name: str, per: list[dict[str, Any]], p: float = 0.95) -> 
     return out
 
 
-#: the metrics key of a navigation that diverged (:func:`run_seed`): the time, s
-DIVERGED = "diverged_at_s"
 #: the error metrics whose median counts a diverged navigation as the largest error
 ERROR_METRICS = ("twodrms_m", "final_error_m", "drift_pct", "max_error_m")
 

@@ -224,13 +224,13 @@ def compare_table(cmp: dict[str, Any]) -> list[str]:
         "(mean +- standard error (seeds smaller/seeds)) |",
         "|---|---|---|---|---|",
     ]
+    lines[1:1] = [
+        f"{a}: the navigation diverged on {e['diverged']['base']} seeds in base, "
+        f"{e['diverged']['new']} in new; the rows below leave those seeds out."
+        for a, e in cmp["aids"].items()
+        if "diverged" in e
+    ]
     for a, e in cmp["aids"].items():
-        if "diverged" in e:
-            d = e["diverged"]
-            lines.insert(
-                1, f"{a}: the navigation diverged on {d['base']} seeds in base, {d['new']} in "
-                "new; the rows below leave those seeds out."
-            )
         for key, label in COMPARE_LABELS.items():
             if key in e:
                 v = e[key]

@@ -143,11 +143,12 @@ def run_bench(scenario: Scenario, seed: int, progress: Any = None) -> BenchRun:
     chain = chain_mod.chain_for(scenario.sensor, seed, truth.dt)
     samples = chain.process(inertial.true_imu(truth))
     aux = aiding_data(scenario, truth, seed, chain.profile)
-    em = chain.error_model()
     if scenario.nav.error_model:  # the filter told another IMU than it gets
         from bench.sensors.profile import load_profile
 
         em = load_profile(scenario.nav.error_model).error_model(truth.dt)
+    else:
+        em = chain.error_model()
     return BenchRun(scenario, seed, truth, samples, chain.profile, em, aux)
 
 
@@ -492,13 +493,6 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     tol = ins_io.RATE_TOL if tol is None else tol
     if not (0 < tol < 0.5):
         raise ValueError(f"--rate-tol = {tol!r}: expected a fraction in (0, 0.5)")
-    if not args.log_spec:
-        csv = Path(args.imu) / "imu.csv" if Path(args.imu).is_dir() else Path(args.imu)
-        if csv.suffix != ".npz" and csv.is_file() and not csv.with_name("imu.json").is_file():
-            raise ValueError(
-                f"{args.imu}: no imu.json beside it, so its units and sample kind are unknown: "
-                "expected a bench log (imu.csv with its imu.json) or --log-spec FILE.toml"
-            )
     log = (
         read_log_spec(args.imu, args.log_spec, gap, tol)
         if args.log_spec

@@ -464,7 +464,9 @@ def read_imu_csv(path: str | Path, max_gap_s: float = 0.0, rate_tol: float = RAT
     jpath = path.with_name("imu.json")
     if not jpath.is_file():
         raise LogError(
-            f"{path}: no imu.json beside it (sample kind unknown); use read_csv_log(kind=...)"
+            f"{path}: no imu.json beside it, so its units and sample kind are unknown: expected "
+            "a bench log (imu.csv with its imu.json), or a foreign CSV read with them given "
+            "(read_csv_log(kind=...); insbench nav --log-spec FILE.toml)"
         )
     meta = _load_json(jpath)
     log = read_csv_log(
