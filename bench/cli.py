@@ -355,12 +355,10 @@ def _cmd_mc(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers = {args.workers}: expected an integer >= 1")
     aid_sets = [a.strip() for a in args.aids.split(",") if a.strip()]
-    if not aid_sets or len(set(aid_sets)) != len(aid_sets):
+    if not aid_sets or len({parse_aids(a) for a in aid_sets}) != len(aid_sets):
         raise UsageError(
             f"--aids = {args.aids!r}: expected a comma-separated list of distinct aid sets"
         )
-    for a in aid_sets:
-        parse_aids(a)
     scenario = _scenario(args)
     out = Path(args.out)
     seeds = list(range(args.seed, args.seed + args.seeds))

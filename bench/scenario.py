@@ -259,7 +259,7 @@ class NavConfig:
         )
 
         for key, parse, expected in (
-            ("aids", parse_aids, f"none or a '+'-list of {', '.join(AIDS)}"),
+            ("aids", parse_aids, f"none or a '+'-list of distinct {', '.join(AIDS)}"),
             ("estimate_scale_factors", parse_scale_factors,
              f"none or a '+'-list of distinct {', '.join(SCALE_FACTORS)}"),
             ("estimate_aid_params", parse_aid_params,

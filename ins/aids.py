@@ -66,6 +66,12 @@ def parse_aids(text: str) -> frozenset[str]:
             f"{', '.join(repr(u) for u in unknown)}; "
             f"expected none or a '+'-list of {', '.join(AIDS)}"
         )
+    twice = sorted({p for p in names if names.count(p) > 1})
+    if twice:
+        raise ValueError(
+            f"aids = {text!r}: {', '.join(repr(t) for t in twice)} named twice; "
+            f"expected each aid once"
+        )
     return frozenset(names)
 
 

@@ -765,6 +765,8 @@ def test_parse_aids():
         aids.parse_aids("a+b")
     with pytest.raises(ValueError, match="unknown aid 'none'"):
         aids.parse_aids("none+zupt")
+    with pytest.raises(ValueError, match="'zupt' named twice; expected each aid once"):
+        aids.parse_aids("zupt+nhc+ZUPT")
     with pytest.raises(ValueError, match="expected none"):
         aids.parse_aids("")
 
