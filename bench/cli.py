@@ -398,11 +398,9 @@ def _cmd_mc(args: argparse.Namespace) -> int:
     title = f"{scenario.name}, {scenario.sensor.profile} profile: medians over {len(seeds)} seeds"
     write_text(out / "summary.md", title + "\n\n" + "\n".join(lines) + "\n")
     if args.nees:
-        from bench.plot_mc import plot_consistency
+        from bench.plot_mc import plot_consistency_figures
 
-        for a in aid_sets:
-            if a != "none" and "consistency" in summary["aids"][a]:  # some run did not diverge
-                plot_consistency(out / f"consistency_{a}.png", results, a)
+        plot_consistency_figures(out, results, summary, aid_sets)
     sys.stdout.write("\n".join(lines) + "\n")
     for a, summ in summary["aids"].items():
         if "diverged" in summ:  # a result, not a failure: said where it cannot be missed

@@ -14,6 +14,21 @@ def _band(dof: int, runs: int, p: float = 0.95) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
+def plot_consistency_figures(
+    folder: Path, results: list[dict[str, Any]], summary: dict[str, Any], aid_sets: Any
+) -> list[Path]:
+    """Plot ``consistency_<aid set>.png`` in ``folder`` for each aided set with a NEES record.
+
+    That is where ``summary["aids"][a]`` has a "consistency" (some seed did not diverge).
+    Returns the figures' paths.
+    """
+    return [
+        plot_consistency(folder / f"consistency_{a}.png", results, a)
+        for a in aid_sets
+        if a != "none" and "consistency" in summary["aids"][a]
+    ]
+
+
 def plot_consistency(path: str | Path, results: list[dict[str, Any]], aids: str) -> Path:
     """Run-averaged NEES (position, velocity, attitude) and NIS per type over time, with bands.
 

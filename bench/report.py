@@ -32,12 +32,11 @@ def _mc(
     results = montecarlo.run_mc(scenario, seed_list, aids, out, nees=nees, replace=True)
     summary = montecarlo.summarise(results)
     if nees:
-        from bench.plot_mc import plot_consistency
+        from bench.plot_mc import plot_consistency_figures
 
-        for a in aids:  # beside report.md; named relative to it
-            if a != "none" and "consistency" in summary["aids"][a]:  # not diverged on all
-                fig = plot_consistency(out.parent.parent / f"consistency_{a}.png", results, a)
-                summary.setdefault("figures", []).append(fig.name)
+        figs = plot_consistency_figures(out.parent.parent, results, summary, aids)
+        if figs:
+            summary["figures"] = [f.name for f in figs]  # beside report.md, named relative to it
     return summary
 
 
