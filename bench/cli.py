@@ -12,6 +12,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from bench.config import BenchFailure, ConfigError
 from ins.errors import NavigationDiverged
@@ -268,7 +269,23 @@ def _cmd_trial(args: argparse.Namespace) -> int:
         f"{scenario.name} seed {args.seed}: 2drms {m['twodrms_m']:.3f} m, "
         f"final {m['final_error_m']:.3f} m, drift {drift} -> {args.out}\n"
     )
+    _warn_alignment("trial", m, '--set nav.yaw=\'"heading"\'')
     return 0
+
+
+def _warn_alignment(command: str, metrics: dict[str, Any], remedy: str) -> None:
+    """One stderr line where the navigation ran on an alignment it calls unusable.
+
+    Only ``aids = none`` gets that far (an aided filter refuses it): its yaw is then a guess,
+    and the run's errors say little about the IMU.
+    """
+    a = metrics.get("alignment") or {}
+    if a.get("usable", True):
+        return
+    sys.stderr.write(
+        f"insbench {command}: warning: the {a.get('method', '?')} alignment is unusable "
+        f"({a.get('reason', '')}): its yaw is a guess; give a known yaw ({remedy})\n"
+    )
 
 
 def _cmd_nav(args: argparse.Namespace) -> int:
@@ -291,6 +308,7 @@ def _cmd_nav(args: argparse.Namespace) -> int:
         )
     else:
         sys.stderr.write(f"{args.imu}{bridged} -> {args.out}\n")
+    _warn_alignment("nav", m, "--init-yaw-deg")
     return 0
 
 

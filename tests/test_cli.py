@@ -190,7 +190,9 @@ def test_nav_on_the_trial_log_estimates_what_the_trial_estimated(tmp_path):
     assert not {"twodrms_m", "final_error_m", "drift_pct"} & set(m)
 
 
-def test_nav_without_heading_gyrocompasses_and_reports_it_unusable(static_trial, tmp_path):
+def test_nav_without_heading_gyrocompasses_and_reports_it_unusable(
+    static_trial, tmp_path, capsys
+):
     rc = main(
         [
             "nav",
@@ -206,6 +208,9 @@ def test_nav_without_heading_gyrocompasses_and_reports_it_unusable(static_trial,
     assert m["alignment"]["method"] == "gyrocompass"
     assert m["alignment"]["usable"] is False
     assert m["alignment"]["sigma_yaw_deg"] > 90.0
+    warn = [x for x in capsys.readouterr().err.splitlines() if "warning" in x]
+    assert len(warn) == 1  # on the terminal too, not only in metrics.json
+    assert "gyrocompass alignment is unusable" in warn[0] and "--init-yaw-deg" in warn[0]
 
 
 def test_aided_nav_after_unusable_gyrocompass_is_refused(static_trial, tmp_path, capsys):
@@ -218,6 +223,7 @@ def test_aided_nav_after_unusable_gyrocompass_is_refused(static_trial, tmp_path,
     assert not (tmp_path / "nav.csv").exists()
     assert main([*args, "--init-yaw-deg", "0"]) == 0
     assert (tmp_path / "nav.csv").exists()
+    assert "warning" not in capsys.readouterr().err  # a known yaw: nothing to warn of
 
 
 @pytest.mark.parametrize(
