@@ -364,7 +364,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 def _cmd_mc(args: argparse.Namespace) -> int:
     from bench import montecarlo
-    from bench.progress import Progress
+    from bench.progress import Progress, compile_notice
     from ins.aids import parse_aids
     from ins.atomic import check_writable, write_json, write_text
 
@@ -384,6 +384,7 @@ def _cmd_mc(args: argparse.Namespace) -> int:
         out / "summary.json", out / "summary.md", out / "config.toml",
         montecarlo.seed_file(out, seeds[0]),
     )  # fmt: skip
+    compile_notice("mc", next((a for a in aid_sets if parse_aids(a)), "none"))  # in each worker
     try:
         results = montecarlo.run_mc(
             scenario,

@@ -38,7 +38,33 @@ class Progress:
             self.stream.write("\n")
         self.stream.flush()
 
+    def note(self, text: str) -> None:
+        """One line ``label  text`` where the bar would draw (a terminal, not CI)."""
+        if self.enabled:
+            self.stream.write(f"{self.label:<12} {text}\n")
+            self.stream.flush()
+
     def close(self) -> None:
         """Finish the line."""
         if self.enabled and self._last < 100:
             self(1.0)
+
+
+def compile_notice(label: str, aids: str, stream: TextIO | None = None) -> bool:
+    """Say on a terminal that an aided navigation is about to compile its numba kernels.
+
+    Only where ``aids`` names an aid (``none`` runs the strapdown alone, a few seconds of
+    compiling) and :func:`ins.kernels_cached` finds no compiled filter loop. Whether it said
+    so.
+    """
+    from ins import kernels_cached
+    from ins.aids import parse_aids
+
+    if not parse_aids(aids) or kernels_cached():
+        return False
+    p = Progress(label, stream)
+    p.note(
+        "compiling the filter's numba kernels: about a minute, once after an install or an"
+        " edit of ins/"
+    )
+    return p.enabled

@@ -222,6 +222,10 @@ def run_trial(
     from bench import imu_log
 
     bench = run_bench(scenario, seed, progress)
+    if progress is None:  # the command line's: the bar is done, the navigation may compile
+        from bench.progress import compile_notice
+
+        compile_notice("navigate", scenario.nav.aids)
     run = navigate_bench(bench)
     metrics = score_run(bench, run, scenario.nav.aids)
     paths: dict[str, str] = {}
@@ -556,6 +560,9 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         aux["aid_config"] = dataclasses.replace(
             aux.get("aid_config", AidConfig()), second_order=args.second_order
         )
+    from bench.progress import compile_notice
+
+    compile_notice("navigate", args.aids)
     run = pipeline.navigate(
         log.t,
         log.gyro,

@@ -41,7 +41,7 @@ that ends at the stamp, as an integrating IMU reports) or ``point`` (the value
 at the stamp, as an A/D chain samples it).
 """
 
-__all__ = ["__version__", "numba_cache_dir"]
+__all__ = ["__version__", "kernels_cached", "numba_cache_dir"]
 __version__ = "0.1.0"
 
 import os as _os
@@ -71,3 +71,16 @@ def numba_cache_dir(root: _Path | None = None) -> _Path:
     if not _os.access(base if base.is_dir() else here, _os.W_OK):
         base = _Path.home() / ".cache" / "insbench"
     return base / name
+
+
+def kernels_cached(kernel: str = "errorstate.filter_loop") -> bool:
+    """Whether numba's cache holds compiled code of ``kernel`` (``module.function``).
+
+    Where it does not, the first call compiles it: the aided filter's loop takes about a
+    minute on the first run after an install or an edit of ``ins``. With the default cache
+    (:func:`numba_cache_dir`) the answer is for the current sources; under a
+    ``NUMBA_CACHE_DIR`` that the user sets, for some sources (numba checks the stamps).
+    Loads no numba.
+    """
+    root = _os.environ.get("NUMBA_CACHE_DIR") or numba_cache_dir()
+    return any(_Path(root).rglob(f"{kernel}-*.nbi"))

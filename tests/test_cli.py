@@ -1,6 +1,7 @@
 """The command line: outputs of trial and nav, and one-line errors with exit code 2."""
 
 import csv
+import io
 import json
 import shutil
 import subprocess
@@ -224,6 +225,39 @@ def test_aided_nav_after_unusable_gyrocompass_is_refused(static_trial, tmp_path,
     assert main([*args, "--init-yaw-deg", "0"]) == 0
     assert (tmp_path / "nav.csv").exists()
     assert "warning" not in capsys.readouterr().err  # a known yaw: nothing to warn of
+    import ins
+
+    assert ins.kernels_cached()  # the filter loop just ran: numba's cache file names match
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_a_cold_numba_cache_is_announced_on_a_terminal_only(tmp_path, monkeypatch):
+    """The aided filter compiles for about a minute on a first run; a terminal is told so,
+    after the drive's bar, instead of a silent wait. Not where it is cached, nor for a free
+    inertial run (no filter loop), nor in CI logs."""
+    import ins
+    from bench.progress import compile_notice
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("CI", raising=False)
+    assert not ins.kernels_cached()
+    term = _Terminal()
+    assert compile_notice("navigate", "zupt+nhc", term)
+    assert term.getvalue().startswith("navigate") and "compiling" in term.getvalue()
+    for aids, stream in (("none", _Terminal()), ("zupt", io.StringIO())):
+        assert not compile_notice("navigate", aids, stream)
+        assert stream.getvalue() == ""
+    monkeypatch.setenv("CI", "true")
+    assert not compile_notice("navigate", "zupt", term := _Terminal()) and not term.getvalue()
+    monkeypatch.delenv("CI")
+    (tmp_path / "ins_0123").mkdir()
+    (tmp_path / "ins_0123" / "errorstate.filter_loop-1234.py311.nbi").touch()
+    assert ins.kernels_cached()
+    assert not compile_notice("navigate", "zupt", term := _Terminal()) and not term.getvalue()
 
 
 @pytest.mark.parametrize(
