@@ -54,17 +54,27 @@ def _add_scenario_args(p: argparse.ArgumentParser, default: str = "triangle-3") 
     )
 
 
-def _add_nav_args(p: argparse.ArgumentParser, defaults: bool) -> None:
-    d = (lambda v: v) if defaults else (lambda v: None)
-    p.add_argument("--align", default=d("static:15"), help="alignment: static:SECONDS or truth")
+def _add_nav_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--calibrate", default=d("static:15"), help="bias calibration: static:SECONDS or none"
+        "--align",
+        default="static:15",
+        help="alignment: static:SECONDS or truth (default: %(default)s)",
     )
     p.add_argument(
-        "--aids", default=d("none"), help="aid set: none, paper, zupt, nhc, odo, gnss, mark or a+b"
+        "--calibrate",
+        default="static:15",
+        help="bias calibration: static:SECONDS or none (default: %(default)s)",
     )
     p.add_argument(
-        "--vertical", default=d(None), choices=("free", "damped", "hold"), help="vertical channel"
+        "--aids",
+        default="none",
+        help="aid set: none, paper, zupt, nhc, odo, gnss, mark or a+b (default: %(default)s)",
+    )
+    p.add_argument(
+        "--vertical",
+        default="damped",
+        choices=("free", "damped", "hold"),
+        help="vertical channel (default: %(default)s)",
     )
 
 
@@ -95,9 +105,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--truth", default=None, help="truth.csv to score against (adds the scores to metrics.json)"
     )
-    p.add_argument("--init-lat-deg", "--init-lat", dest="init_lat_deg", type=float, default=None)
-    p.add_argument("--init-lon-deg", "--init-lon", dest="init_lon_deg", type=float, default=None)
-    p.add_argument("--init-alt-m", "--init-alt", dest="init_alt_m", type=float, default=None)
+    for flag, what in (("lat-deg", "latitude, deg"), ("lon-deg", "longitude, deg"),
+                       ("alt-m", "height, m")):  # fmt: skip
+        p.add_argument(
+            f"--init-{flag}",
+            f"--init-{flag.split('-')[0]}",
+            dest=f"init_{flag.replace('-', '_')}",
+            type=float,
+            default=None,
+            help=f"initial {what} (default: the log's initial_position, else its site)",
+        )
     p.add_argument(
         "--init-yaw-deg",
         "--init-yaw",
@@ -107,7 +124,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="known initial heading, deg clockwise from north (default: gyrocompassing)",
     )
     p.add_argument(
-        "--init-yaw-sigma-deg", type=float, default=1.0, help="1 sigma of --init-yaw-deg"
+        "--init-yaw-sigma-deg",
+        type=float,
+        default=1.0,
+        help="1 sigma of --init-yaw-deg, deg (default: %(default)s)",
     )
     p.add_argument(
         "--log-spec",
@@ -140,7 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the NHC's and the odometer's second-order terms in the heading error: off, mean, "
         "full or arc (default: imu.json's vehicle block, else mean)",
     )
-    _add_nav_args(p, defaults=True)
+    _add_nav_args(p)
     p.set_defaults(func=_cmd_nav)
 
     p = sub.add_parser("scenarios", help="list the shipped scenarios")

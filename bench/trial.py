@@ -530,7 +530,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         args.align,
         args.calibrate,
         args.aids,
-        args.vertical or "damped",
+        args.vertical,
         "gyrocompass" if yaw is None else "known",
         _delay_arg(args.imu_delay_s)
         if args.imu_delay_s is not None
