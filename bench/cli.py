@@ -32,7 +32,9 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
-def _add_scenario_args(p: argparse.ArgumentParser, default: str = "triangle-3") -> None:
+def _add_scenario_args(
+    p: argparse.ArgumentParser, default: str = "triangle-3", seed: str = "run seed"
+) -> None:
     p.add_argument(
         "--scenario",
         default=default,
@@ -50,7 +52,7 @@ def _add_scenario_args(p: argparse.ArgumentParser, default: str = "triangle-3") 
         "--seed",
         type=int,
         default=1,
-        help="run seed, a non-negative integer (default: %(default)s)",
+        help=f"{seed}, a non-negative integer (default: %(default)s)",
     )
 
 
@@ -211,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
         "summary.md hold the medians, the paired differences and, with --nees, the "
         "consistency. A navigation that diverges is that aid set's result on that seed.",
     )
-    _add_scenario_args(p, default="triangle-3-stops")
+    _add_scenario_args(p, default="triangle-3-stops", seed="first seed (then SEED+1, ...)")
     p.add_argument("--seeds", type=int, default=10, help="number of seeds (default: %(default)s)")
     p.add_argument(
         "--aids",
