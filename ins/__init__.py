@@ -48,23 +48,54 @@ import os as _os
 from pathlib import Path as _Path
 
 
+def _kernel_sources(here: _Path) -> list[_Path]:
+    """Return the sources that numba's compiled code of ``ins`` depends on, sorted.
+
+    The modules that declare kernels (they import :mod:`ins._numba`) and, transitively, the
+    ``ins`` modules they import: a kernel reads only its own module's globals, which come
+    from there. An edit anywhere else (``aids``, ``pipeline``, ``io``, ``scoring``, ...)
+    leaves the compiled code valid.
+    """
+    import re
+
+    imports = re.compile(
+        r"^[ \t]*(?:from ins import \(([^)]*)\)|from ins import ([\w, \t]+)"
+        r"|from ins\.(\w+) import|import ins\.(\w+))",
+        re.M,
+    )
+    text = {f.stem: f.read_text(encoding="utf-8") for f in here.glob("*.py")}
+    files = {f.stem: f for f in here.glob("*.py")}
+    todo = [n for n, t in text.items() if re.search(r"^[ \t]*from ins\._numba import", t, re.M)]
+    seen: set[str] = set()
+    while todo:
+        name = todo.pop()
+        if name in seen or name not in files:
+            continue
+        seen.add(name)
+        for m in imports.finditer(text[name]):
+            names = m.group(1) or m.group(2)
+            todo += re.findall(r"\w+", names) if names else [m.group(3) or m.group(4)]
+    return sorted(files[n] for n in seen)
+
+
 def numba_cache_dir(root: _Path | None = None) -> _Path:
     """Return where the numba kernels of ``ins``'s current sources keep their compiled code.
 
     numba's cache checks only the stamp of the file that holds a kernel, not of the files
     that hold the kernels it calls: edit ``ins/measurements.py`` and the filter loop of
     ``ins/errorstate.py`` goes on running the old measurement code from its cache,
-    silently. So the cache lives in a folder named by a hash of every ``ins`` source
-    (``__pycache__/numba-<hash>`` beside them, or ``~/.cache/insbench`` where the package
-    cannot be written): other sources, another folder. A ``NUMBA_CACHE_DIR`` that the
-    user sets wins. The kernels' modules import numba through :mod:`ins._numba`, which
-    points it there; ``import ins`` alone loads no numba.
+    silently. So the cache lives in a folder named by a hash of the sources that the
+    kernels depend on (:func:`_kernel_sources`; ``__pycache__/numba-<hash>`` beside them, or
+    ``~/.cache/insbench`` where the package cannot be written): other sources, another
+    folder. A ``NUMBA_CACHE_DIR`` that the user sets wins. The kernels' modules import
+    numba through :mod:`ins._numba`, which points it there; ``import ins`` alone loads no
+    numba.
     """
     import hashlib
 
     here = _Path(__file__).resolve().parent if root is None else root
     h = hashlib.sha256()
-    for f in sorted(here.glob("*.py")):
+    for f in _kernel_sources(here):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
     name = f"numba-{h.hexdigest()[:16]}"
     base = here / "__pycache__"

@@ -36,11 +36,11 @@ def test_importing_every_ins_module_loads_neither_mujoco_nor_bench():
     assert out.stdout.strip() == ""
 
 
-def test_the_numba_cache_follows_every_ins_source(tmp_path):
+def test_the_numba_cache_follows_every_source_its_kernels_depend_on(tmp_path):
     # numba checks the stamp of a kernel's own file only: the filter loop in errorstate.py
     # would go on running the old code of a measurement kernel edited in measurements.py
     # (measured: 0.342 m against 0.365 m from a fresh cache, the same sources). So the
-    # cache's folder is named by every source of ins: edit any one, and it moves.
+    # cache's folder is named by every source the kernels depend on: edit one, it moves.
     import shutil
 
     import ins
@@ -56,6 +56,23 @@ def test_the_numba_cache_follows_every_ins_source(tmp_path):
     kernel.write_text(kernel.read_text() + "\n# edited\n")
     assert ins.numba_cache_dir(src) != first
     assert ins.numba_cache_dir(ROOT / "ins") != first  # the copy's edit is not the tree's
+    # the kernels' own modules and what they import move it; the pure-Python ones do not
+    # (no recompile of about a minute after an edit of the aids' schedule)
+    names = {f.name for f in ins._kernel_sources(src)}
+    assert {"errorstate.py", "measurements.py", "kalman.py", "strapdown.py"} <= names
+    assert {"earth.py", "attitude.py", "imu_model.py"} <= names  # imported by kernels
+    assert not {"aids.py", "pipeline.py", "io.py", "scoring.py", "detect.py"} & names
+    for name, moves in (("earth.py", True), ("aids.py", False), ("scoring.py", False)):
+        before = ins.numba_cache_dir(src)
+        (src / name).write_text((src / name).read_text() + "\n# edited\n")
+        assert (ins.numba_cache_dir(src) != before) is moves, name
+    imported = src / "calibrate.py"  # a module that a kernel module starts to import
+    before = ins.numba_cache_dir(src)
+    kalman = src / "kalman.py"
+    kalman.write_text("from ins import calibrate  # noqa\n" + kalman.read_text())
+    moved = ins.numba_cache_dir(src)
+    imported.write_text(imported.read_text() + "\n# edited\n")
+    assert before != moved != ins.numba_cache_dir(src)
 
 
 def test_importing_ins_points_numba_at_that_folder_unless_the_user_did(tmp_path):
