@@ -176,7 +176,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", help="output directory (default: %(default)s)")
     p.add_argument("--seed", type=int, default=1, help="run seed (default: %(default)s)")
     p.add_argument(
-        "--allan-s", type=float, default=3600.0, help="length of the static Allan runs, s"
+        "--allan-s", type=float, default=3600.0,
+        help="length of the static Allan runs, s (default: %(default)s)",
     )
     p.set_defaults(func=_cmd_figures)
 
@@ -196,10 +197,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="Monte Carlo tables of results/report.md (aids x grades)")
     p.add_argument("--seeds", type=int, default=10, help="seeds per table (default: %(default)s)")
-    p.add_argument("--consistency-seeds", type=int, default=0, help="NEES/NIS seeds (0: skip)")
+    p.add_argument(
+        "--consistency-seeds", type=int, default=0,
+        help="NEES/NIS seeds (default: %(default)s, skip; results/report.md has 30)",
+    )  # fmt: skip
     p.add_argument(
         "--ordering-seeds", type=int, default=0,
-        help="seeds of the aid-set ordering with paired differences (0: skip)",
+        help="seeds of the aid-set ordering with paired differences (default: %(default)s, "
+        "skip; results/report.md has 200)",
     )  # fmt: skip
     p.add_argument("--out", default="results", help="output directory (default: %(default)s)")
     p.set_defaults(func=_cmd_report)
