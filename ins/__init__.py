@@ -54,7 +54,8 @@ def _kernel_sources(here: _Path) -> list[_Path]:
     The modules that declare kernels (they import :mod:`ins._numba`) and, transitively, the
     ``ins`` modules they import: a kernel reads only its own module's globals, which come
     from there. An edit anywhere else (``aids``, ``pipeline``, ``io``, ``scoring``, ...)
-    leaves the compiled code valid.
+    leaves the compiled code valid. One that imports the package itself (``import ins``)
+    may reach any module: then every source.
     """
     import re
 
@@ -72,6 +73,8 @@ def _kernel_sources(here: _Path) -> list[_Path]:
         if name in seen or name not in files:
             continue
         seen.add(name)
+        if re.search(r"^[ \t]*import ins\b(?!\.)", text[name], re.M):  # ins.x.y: any of them
+            return sorted(files.values())
         for m in imports.finditer(text[name]):
             names = m.group(1) or m.group(2)
             todo += re.findall(r"\w+", names) if names else [m.group(3) or m.group(4)]

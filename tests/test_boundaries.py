@@ -73,6 +73,8 @@ def test_the_numba_cache_follows_every_source_its_kernels_depend_on(tmp_path):
     moved = ins.numba_cache_dir(src)
     imported.write_text(imported.read_text() + "\n# edited\n")
     assert before != moved != ins.numba_cache_dir(src)
+    kalman.write_text("import ins  # noqa\n" + kalman.read_text())  # reaches every module
+    assert {f.name for f in ins._kernel_sources(src)} == {f.name for f in src.glob("*.py")}
 
 
 def test_importing_ins_points_numba_at_that_folder_unless_the_user_did(tmp_path):
