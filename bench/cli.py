@@ -411,7 +411,7 @@ def _cmd_mc(args: argparse.Namespace) -> int:
         out / "summary.json", out / "summary.md", out / "config.toml",
         montecarlo.seed_file(out, seeds[0]),
     )  # fmt: skip
-    compile_notice("mc", next((a for a in aid_sets if parse_aids(a)), "none"))  # in each worker
+    compile_notice("mc", next((a for a in aid_sets if parse_aids(a)), "none"))  # workers compile
     try:
         results = montecarlo.run_mc(
             scenario,
