@@ -356,11 +356,13 @@ def _cmd_config(args: argparse.Namespace) -> int:
 
 def _cmd_figures(args: argparse.Namespace) -> int:
     from bench import figures
+    from bench.progress import Progress
 
     if args.allan_s <= 0:
         raise UsageError(f"--allan-s = {args.allan_s}: expected a number > 0")
     out = _out_dir(args, "track.png")
-    for name, path in figures.make_figures(out, args.seed, args.allan_s).items():
+    bar = Progress("figures")
+    for name, path in figures.make_figures(out, args.seed, args.allan_s, bar).items():
         sys.stderr.write(f"{name}: {path}\n")
     return 0
 

@@ -36,8 +36,15 @@ def static_samples(profile_name: str, duration_s: float, seed: int, dt: float = 
     return prof, chain.run_chain(prof, true, seed)
 
 
-def make_figures(out: Path, seed: int = 1, allan_s: float = 3600.0) -> dict[str, str]:
-    """Write every figure of the module docstring into ``out``; returns their paths."""
+def make_figures(
+    out: Path, seed: int = 1, allan_s: float = 3600.0, progress: Any = None
+) -> dict[str, str]:
+    """Write every figure of the module docstring into ``out``; returns their paths.
+
+    ``progress`` (fraction in [0, 1]) is called as each run behind a figure ends, weighted
+    by its cost: a drive's simulated seconds, a static Allan run's over 50 (measured: 8-10 s
+    for each drive and its navigation, 2.4-3.3 s for each static hour).
+    """
     from bench import trial
     from bench.plot_imu import plot_allan
     from bench.scenario import load_scenario
@@ -45,6 +52,9 @@ def make_figures(out: Path, seed: int = 1, allan_s: float = 3600.0) -> dict[str,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths: dict[str, str] = {}
+    work = np.cumsum([124.4, 133.6, allan_s / 50, allan_s / 50, 124.4])  # see above
+    done = iter((work / work[-1]).tolist())
+    tick = (lambda: progress(next(done))) if progress is not None else (lambda: None)
     r = trial.run_trial(
         load_scenario("triangle-3"), seed, None, figures=False, progress=lambda f: None
     )
@@ -52,6 +62,7 @@ def make_figures(out: Path, seed: int = 1, allan_s: float = 3600.0) -> dict[str,
     from bench.plot_imu import plot_raw_imu
     from bench.plot_track import plot_track
 
+    tick()
     s = load_scenario("triangle-3")
     paths["track"] = str(plot_track(out / "track.png", r.truth, Course(s.course)))
     paths["imu_raw"] = str(
@@ -70,15 +81,18 @@ def make_figures(out: Path, seed: int = 1, allan_s: float = 3600.0) -> dict[str,
             out / "updates.png", stops.nav, stops.truth.t, stops.truth.rpy[:, 2]
         )
     )
+    tick()
     for name in ("paper", "hg4930"):
         prof, samples = static_samples(name, allan_s, seed)
         paths[f"allan_{name}"] = str(plot_allan(out / f"allan_{name}.png", samples, prof))
+        tick()
     from ins.prefilter import plot_prefilter_effect
 
     fx = prefilter_effect(seed)
     paths["prefilter"] = str(
         plot_prefilter_effect(out / "prefilter_fig4.png", fx["t"], fx["raw"], fx["compensated"])
     )
+    tick()
     return paths
 
 

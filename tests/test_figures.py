@@ -28,13 +28,18 @@ def test_the_prefilter_removes_the_bias_from_the_integrated_yaw(fig4):
     assert abs(total_comp + 1080.0) < abs(total_raw + 1080.0)
 
 
-def test_figures_command_writes_every_png(tmp_path):
+def test_figures_command_writes_every_png(tmp_path, monkeypatch):
+    from bench import progress
     from bench.cli import main
 
+    seen = []
+    monkeypatch.setattr(progress.Progress, "__call__", lambda self, f: seen.append(f))
     assert main(["figures", "--out", str(tmp_path), "--allan-s", "120"]) == 0
     for name in ("track", "imu_raw", "allan_paper", "allan_hg4930", "prefilter_fig4", "updates"):
         png = tmp_path / f"{name}.png"
         assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    # a bar that rises to the end (30 s of silence before it on a terminal)
+    assert len(seen) == 5 and seen == sorted(seen) and seen[0] > 0 and seen[-1] == 1.0
 
 
 def test_plot_updates_draws_each_aid_and_the_heading_error(tmp_path):
