@@ -25,11 +25,15 @@ def _mc(
     name: str, seeds: int, aids: tuple[str, ...], sets: list[str], out: Path, nees: bool = False
 ) -> Any:
     from bench import montecarlo
+    from bench.progress import Progress
     from bench.scenario import load_scenario
 
     scenario = load_scenario(name, sets)
     seed_list = list(range(1, seeds + 1))  # its own folder: a changed default replaces it
-    results = montecarlo.run_mc(scenario, seed_list, aids, out, nees=nees, replace=True)
+    bar = Progress(out.name)  # a bar per Monte Carlo on a terminal: the report takes minutes
+    results = montecarlo.run_mc(
+        scenario, seed_list, aids, out, nees=nees, replace=True, progress=bar
+    )
     summary = montecarlo.summarise(results)
     if nees:
         from bench.plot_mc import plot_consistency_figures

@@ -5,8 +5,15 @@ import json
 from bench.cli import main
 
 
-def test_report_writes_every_table(tmp_path):
+def test_report_writes_every_table(tmp_path, monkeypatch):
+    from bench import progress
+
+    ended = []  # each Monte Carlo's bar, by label, where it reached the end
+    monkeypatch.setattr(
+        progress.Progress, "__call__", lambda self, f: f == 1.0 and ended.append(self.label)
+    )
     assert main(["report", "--seeds", "1", "--ordering-seeds", "2", "--out", str(tmp_path)]) == 0
+    assert ended == ["static-60", "triangle-3-stops", "grade-bmi088", "grade-hg4930", "ordering"]
     text = (tmp_path / "report.md").read_text()
     for heading in ("static 60 s case", "Aid sets on", "do to the heading", "by sensor grade",
                     "Ordering over 2 seeds"):  # fmt: skip
