@@ -490,10 +490,12 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_perf(args: argparse.Namespace) -> int:
     from bench import perf
+    from bench.progress import Progress
     from ins.atomic import check_writable
 
     check_writable(args.out)  # before minutes of benchmarks
-    perf.run(Path(args.out), quick=args.quick)
+    result = perf.run(Path(args.out), quick=args.quick, progress=Progress("perf"))
+    sys.stderr.write(f"{perf.summary_line(result)} -> {args.out}\n")
     return 0
 
 

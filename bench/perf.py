@@ -77,18 +77,42 @@ def filter_rate(quick: bool) -> dict[str, Any]:
     return dict(errorstate.bench_speed(n=50_000 if quick else 200_000))
 
 
-def run(out: Path, quick: bool = False) -> dict[str, Any]:
-    """Run every benchmark and write ``out`` (JSON) atomically."""
+def run(out: Path, quick: bool = False, progress: Any = None) -> dict[str, Any]:
+    """Run every benchmark and write ``out`` (JSON) atomically.
+
+    ``progress`` (fraction in [0, 1]) is called as each benchmark ends, weighted by its
+    measured share of the run (drive 14 s, trial 6 s, strapdown 0.3 s, filter 32 s).
+    """
     from bench.versions import versions
 
+    benches = (
+        ("drive", lambda: drive_rate(quick), 14.0),
+        ("trial", lambda: trial_rate(quick), 6.0),
+        ("strapdown", lambda: strapdown_rate(50_000 if quick else 200_000), 0.3),
+        ("filter", lambda: filter_rate(quick), 32.0),
+    )
+    total, done = sum(w for *_, w in benches), 0.0
     result: dict[str, Any] = {
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), **versions()},
         "quick": quick,
-        "drive": drive_rate(quick),
-        "trial": trial_rate(quick),
-        "strapdown": strapdown_rate(50_000 if quick else 200_000),
-        "filter": filter_rate(quick),
-        "targets": {"trial_vs_floor": 0.8, "filter_samples_per_s": 100_000},
     }
+    for name, bench, weight in benches:
+        result[name] = bench()
+        done += weight
+        if progress is not None:
+            progress(done / total)
+    result["targets"] = {"trial_vs_floor": 0.8, "filter_samples_per_s": 100_000}
     write_json(out, result)
     return result
+
+
+def summary_line(result: dict[str, Any]) -> str:
+    """One line of the headline numbers of :func:`run`'s result."""
+    d, f = result["drive"], result["filter"]
+    return (
+        f"drive {d['rtf']:.1f}x real time ({d['floor_fraction']:.2f} of the bare mj_step "
+        f"floor's {d['floor_rtf']:.1f}x), trial {result['trial']['real_time_factor']:.1f}x, "
+        f"strapdown {result['strapdown']['samples_per_s'] / 1e6:.2f} M samples/s, filter "
+        f"{f['propagate_samples_per_s'] / 1e3:.0f} k samples/s "
+        f"({f['nhc+odo_samples_per_s'] / 1e3:.0f} k with an NHC and an odometer)"
+    )

@@ -32,10 +32,14 @@ def test_report_writes_every_table(tmp_path, monkeypatch):
     assert paired["zupt"]["smaller"] == 2  # free inertial is kilometres off on every seed
 
 
-def test_perf_quick_writes_the_benchmarks(tmp_path):
+def test_perf_quick_writes_the_benchmarks(tmp_path, capsys):
     out = tmp_path / "perf.json"
     assert main(["perf", "--quick", "--out", str(out)]) == 0
     d = json.loads(out.read_text())
+    line = capsys.readouterr().err.strip()  # the headline numbers, as the file has them
+    assert "\n" not in line and line.endswith(f"-> {out}")
+    assert f"drive {d['drive']['rtf']:.1f}x real time" in line
+    assert f"filter {d['filter']['propagate_samples_per_s'] / 1e3:.0f} k samples/s" in line
     assert d["drive"]["replay_identical"] == 1.0
     for key in ("drive", "trial", "strapdown", "filter"):
         assert key in d
