@@ -270,10 +270,19 @@ def _scenario(args: argparse.Namespace):  # noqa: ANN202
 
 
 def _cmd_drive(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from bench import trial
+    from bench.sim import driven_distance
 
     scenario = _scenario(args)
-    trial.run_drive(scenario, args.seed, _out_dir(args, "truth.csv"))
+    truth = trial.run_drive(scenario, args.seed, _out_dir(args, "truth.csv"))
+    speed = np.hypot(truth.v_n[:, 0], truth.v_n[:, 1])
+    sys.stderr.write(
+        f"{scenario.name} seed {args.seed}: {truth.t[-1]:.2f} s, "
+        f"{driven_distance(truth, scenario.sim.truth_rate_hz):.2f} m driven, "
+        f"top speed {speed.max():.2f} m/s -> {args.out}\n"
+    )
     return 0
 
 

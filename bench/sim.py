@@ -82,6 +82,11 @@ class DriveFailed(BenchFailure):
 MIN_DRIVEN_SHARE = 0.5
 
 
+def driven_distance(truth: Truth, rate_hz: float) -> float:
+    """Horizontal distance the IMU drove, m, at ``rate_hz`` (metrics.json's ``distance_m``)."""
+    return float(scoring.truth_distance(truth_track(decimate(truth, rate_hz))))
+
+
 def check_driven(truth: Truth, planned_m: float, *, rate_hz: float) -> float:
     """Driven horizontal distance of the IMU, m: metrics.json's ``distance_m``.
 
@@ -92,7 +97,7 @@ def check_driven(truth: Truth, planned_m: float, *, rate_hz: float) -> float:
     A car that stands still while the driver commands it to go (as on MuJoCo 4.1+ with a
     rollout that was given no ``control``) would otherwise give a run that looks perfect.
     """
-    driven = scoring.truth_distance(truth_track(decimate(truth, rate_hz)))
+    driven = driven_distance(truth, rate_hz)
     if planned_m > 1.0 and driven < MIN_DRIVEN_SHARE * planned_m:
         raise DriveFailed(driven, planned_m)
     return driven

@@ -923,3 +923,27 @@ def test_nav_on_a_csv_without_imu_json_points_at_log_spec(tmp_path, capsys):
     assert main(["nav", str(tmp_path / "mylog.csv"), "--out", str(tmp_path / "n")]) == 2
     err = capsys.readouterr().err
     assert "no imu.json beside it" in err and "--log-spec" in err and err.count("\n") == 1, err
+
+
+def test_drive_writes_its_outputs_and_says_how_far_the_car_went(tmp_path, capsys):
+    """``insbench drive``: truth.csv, config.toml and track.png, and one line with the
+    duration, the distance driven (the same as the trial's ``distance_m``: here summed
+    independently from truth.csv's north/east columns) and the top speed."""
+    sets = ["--set", "drive.laps=1"]
+    assert main(["drive", "--scenario", "triangle-3", *sets, "--out", str(tmp_path)]) == 0
+    for name in ("truth.csv", "config.toml", "track.png"):
+        assert (tmp_path / name).is_file(), name
+    line = capsys.readouterr().err.strip()
+    assert "\n" not in line and line.startswith("triangle-3 seed 1: ")
+    rows = np.genfromtxt(tmp_path / "truth.csv", delimiter=",", names=True)
+    dist = float(np.sum(np.hypot(np.diff(rows["north"]), np.diff(rows["east"]))))
+    said = float(line.split(" s, ")[1].split(" m driven")[0])
+    assert said == pytest.approx(dist, abs=0.05)  # print rounding, and a flat lawn's height
+    from bench.course import Course
+    from bench.scenario import load_scenario
+
+    lap = Course(load_scenario("triangle-3").course).lap_length  # 40 m sides, 6 m fillets
+    assert said == pytest.approx(lap, rel=0.02)  # one lap, as planned
+    top = float(line.split("top speed ")[1].split(" m/s")[0])
+    assert top == pytest.approx(np.hypot(rows["v_n"], rows["v_e"]).max(), abs=0.01)
+    assert top == pytest.approx(4.0, abs=0.2)  # the scenario's cruise speed
