@@ -47,14 +47,13 @@ def make_figures(
     """
     from bench import trial
     from bench.plot_imu import plot_allan
+    from bench.progress import stages
     from bench.scenario import load_scenario
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths: dict[str, str] = {}
-    work = np.cumsum([124.4, 133.6, allan_s / 50, allan_s / 50, 124.4])  # see above
-    done = iter((work / work[-1]).tolist())
-    tick = (lambda: progress(next(done))) if progress is not None else (lambda: None)
+    tick = stages(progress, [124.4, 133.6, allan_s / 50, allan_s / 50, 124.4])  # see above
     r = trial.run_trial(
         load_scenario("triangle-3"), seed, None, figures=False, progress=lambda f: None
     )

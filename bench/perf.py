@@ -83,6 +83,7 @@ def run(out: Path, quick: bool = False, progress: Any = None) -> dict[str, Any]:
     ``progress`` (fraction in [0, 1]) is called as each benchmark ends, weighted by its
     measured share of the run (drive 14 s, trial 6 s, strapdown 0.3 s, filter 32 s).
     """
+    from bench.progress import stages
     from bench.versions import versions
 
     benches = (
@@ -91,16 +92,14 @@ def run(out: Path, quick: bool = False, progress: Any = None) -> dict[str, Any]:
         ("strapdown", lambda: strapdown_rate(50_000 if quick else 200_000), 0.3),
         ("filter", lambda: filter_rate(quick), 32.0),
     )
-    total, done = sum(w for *_, w in benches), 0.0
+    tick = stages(progress, [w for *_, w in benches])
     result: dict[str, Any] = {
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), **versions()},
         "quick": quick,
     }
-    for name, bench, weight in benches:
+    for name, bench, _ in benches:
         result[name] = bench()
-        done += weight
-        if progress is not None:
-            progress(done / total)
+        tick()
     result["targets"] = {"trial_vs_floor": 0.8, "filter_samples_per_s": 100_000}
     write_json(out, result)
     return result

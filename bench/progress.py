@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Callable, Sequence
+from itertools import accumulate
 from typing import TextIO
 
 
@@ -68,3 +70,17 @@ def compile_notice(label: str, aids: str, stream: TextIO | None = None) -> bool:
         " edit of ins/"
     )
     return p.enabled
+
+
+def stages(
+    progress: Callable[[float], None] | None, weights: Sequence[float]
+) -> Callable[[], None]:
+    """Return a tick for work done in stages of the given weights (their measured cost).
+
+    Each call says the next stage has ended: ``progress`` gets the share of the summed
+    weights done so far, 1.0 at the last. A no-op where ``progress`` is None.
+    """
+    if progress is None:
+        return lambda: None
+    ends = iter([w / sum(weights) for w in accumulate(weights)])
+    return lambda: progress(next(ends))
