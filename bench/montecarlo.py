@@ -626,14 +626,13 @@ ERROR_METRICS = ("twodrms_m", "final_error_m", "drift_pct", "max_error_m")
 def _median(ms: list[dict[str, Any]], key: str) -> float | None:
     """Median of ``key`` over the seeds' metrics; a diverged seed is the largest error.
 
-    None where no seed has the key, or where the median falls on diverged seeds (more than
-    half of them diverged). The filter's own figures leave diverged seeds out.
+    Some seed must have the key (:func:`summarise` asks only for those). None where the
+    median falls on diverged seeds (more than half of them diverged). The filter's own
+    figures leave diverged seeds out.
     """
     worst = key in ERROR_METRICS
     v = [m[key] if m.get(key) is not None else np.inf for m in ms
          if m.get(key) is not None or (worst and DIVERGED in m)]  # fmt: skip
-    if not any(m.get(key) is not None for m in ms):
-        return None
     med = float(np.median(v))
     return med if np.isfinite(med) else None
 

@@ -64,8 +64,8 @@ def _kernel_sources(here: _Path) -> list[_Path]:
         r"|from ins\.(\w+) import|import ins\.(\w+))",
         re.M,
     )
-    text = {f.stem: f.read_text(encoding="utf-8") for f in here.glob("*.py")}
     files = {f.stem: f for f in here.glob("*.py")}
+    text = {n: f.read_text(encoding="utf-8") for n, f in files.items()}
     todo = [n for n, t in text.items() if re.search(r"^[ \t]*from ins\._numba import", t, re.M)]
     seen: set[str] = set()
     while todo:
