@@ -52,6 +52,37 @@ def _tree_files():
         ]
 
 
+def _copy_compiled_kernels(src: Path) -> bool:
+    """Copy this tree's compiled numba kernels into the copy ``src``'s cache; whether it did.
+
+    The copy's sources are these, so its cache folder has the same name
+    (:func:`ins.numba_cache_dir`), and numba checks each kernel by its source file's hash;
+    only the sub-folder, named by the source folder's path, differs. Without this the main
+    command compiles the filter for a minute of the suite's time, which the suite's own
+    first aided run compiles already. Where there is nothing to copy (a cold cache, a
+    cache the user chose, another numba) the command compiles, as on a fresh machine.
+    """
+    import ins
+
+    try:
+        from numba.core.caching import _CacheLocator
+    except ImportError:
+        return False
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return False
+    here, there = ins.numba_cache_dir(ROOT / "ins"), ins.numba_cache_dir(src / "ins")
+    if here.name != there.name:
+        return False
+
+    def sub(tree: Path) -> str:
+        return str(_CacheLocator.get_suitable_cache_subpath(str(tree / "ins" / "errorstate.py")))
+
+    if not (here / sub(ROOT)).is_dir():
+        return False
+    shutil.copytree(here / sub(ROOT), there / sub(src))
+    return True
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(
     os.environ.get("INSBENCH_SKIP_INSTALL_TEST") == "1", reason="INSBENCH_SKIP_INSTALL_TEST=1"
@@ -61,6 +92,7 @@ def test_readme_commands_work_in_a_fresh_virtualenv(tmp_path):
     for f in _tree_files():
         (src / f).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(ROOT / f, src / f)
+    _copy_compiled_kernels(src)
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
