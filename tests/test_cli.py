@@ -531,10 +531,14 @@ def test_bad_log_spec_is_a_one_line_error(static_trial, tmp_path, capsys):
     assert "bogus" in capsys.readouterr().err
 
 
+#: static-60 cut to 25 s at rest (15 s + 10 s): these tests are about the folder, not the drift
+SHORT = ["--set", "drive.final_standstill_s=10"]
+
+
 def test_mc_resumes_with_a_new_aid_set_and_over_a_spoilt_seed_file(tmp_path):
     """Resumed --nees with an aid set the stored seeds lack (a KeyError traceback), or over a
     seed file that is not a result: those seeds are run again, the others reused."""
-    base = ["mc", "--scenario", "static-60", "--seeds", "2", "--nees", "--workers", "1"]
+    base = ["mc", "--scenario", "static-60", "--seeds", "2", "--nees", "--workers", "1", *SHORT]
     out = ["--out", str(tmp_path)]
     assert main([*base, "--aids", "zupt", *out]) == 0
     one, two = tmp_path / "trials" / "seed-0001.json", tmp_path / "trials" / "seed-0002.json"
@@ -551,7 +555,7 @@ def test_mc_into_a_folder_of_another_configuration_is_refused_or_replaced(tmp_pa
     """A folder is one configuration's: a rerun with other settings would leave seeds of
     both in it (compare reads every seed file), so it is exit 2 naming the key, unless
     --replace, which deletes the old run's seeds, also those this run does not redo."""
-    base = ["mc", "--scenario", "static-60", "--aids", "zupt", "--workers", "1"]
+    base = ["mc", "--scenario", "static-60", "--aids", "zupt", "--workers", "1", *SHORT]
     out = ["--out", str(tmp_path)]
     assert main([*base, "--seeds", "2", *out]) == 0
     capsys.readouterr()
