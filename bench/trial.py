@@ -502,6 +502,8 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         if args.log_spec
         else ins_io.read_imu_log(args.imu, gap, tol)
     )
+    # the truth before the run: a bad --truth ends it before the navigation, not after
+    truth = None if args.truth is None else ins_io.read_trajectory_csv(args.truth, truth=True)
     start = log.meta.get("initial_position") or {}
     lat0 = np.deg2rad(start["lat_deg"]) if "lat_deg" in start else log.lat
     lon0 = np.deg2rad(start["lon_deg"]) if "lon_deg" in start else log.lon
@@ -588,7 +590,6 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     metrics: dict[str, Any] = run.summary()
     if gap > 0:  # what --max-gap-s put back
         metrics["filled_samples"] = ins_io.gap_summary(log.t, log.filled)
-    truth = None if args.truth is None else ins_io.read_trajectory_csv(args.truth)
     if truth is not None:
         metrics = {**scoring.score(truth, run.solution, t_start=run.t_start), **metrics}
     metrics.update({k: v for k, v in run.extras.items() if k.endswith("_m")})

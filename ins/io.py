@@ -29,8 +29,11 @@ them. The navigation coasts over them on the interpolated motion; its standstill
 and rest noise use each window's real samples only (noise-free interpolated samples would
 look like a car at rest).
 
-Trajectory CSV (truth.csv, nav.csv): columns ``t, lat, lon, alt, v_n, v_e, v_d, roll,
-pitch, yaw, north, east, down`` in s, deg, deg, m, m/s, deg, m (NED from an origin).
+Trajectory CSV (truth.csv, nav.csv): columns ``t_s, lat_deg, lon_deg, alt_m, v_n_m_s,
+v_e_m_s, v_d_m_s, roll_deg, pitch_deg, yaw_deg, north_m, east_m, down_m`` (NED from an
+origin; :data:`TRAJECTORY_COLUMNS`). nav.csv's first line is :data:`NAV_CSV_MARK`, so that
+a navigation solution is not taken for a truth. Files with the columns' earlier names
+(``t, lat, lon, ...``, :data:`LEGACY_TRAJECTORY_COLUMNS`) are read too.
 """
 
 from __future__ import annotations
@@ -53,20 +56,26 @@ Array = NDArray[np.float64]
 
 IMU_COLUMNS = ("t", "gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z")
 TRAJECTORY_COLUMNS = (
-    "t",
-    "lat",
-    "lon",
-    "alt",
-    "v_n",
-    "v_e",
-    "v_d",
-    "roll",
-    "pitch",
-    "yaw",
-    "north",
-    "east",
-    "down",
+    "t_s",
+    "lat_deg",
+    "lon_deg",
+    "alt_m",
+    "v_n_m_s",
+    "v_e_m_s",
+    "v_d_m_s",
+    "roll_deg",
+    "pitch_deg",
+    "yaw_deg",
+    "north_m",
+    "east_m",
+    "down_m",
 )
+#: the same columns as files written before the names carried their units: read, never written
+LEGACY_TRAJECTORY_COLUMNS = (
+    "t", "lat", "lon", "alt", "v_n", "v_e", "v_d", "roll", "pitch", "yaw", "north", "east", "down"
+)  # fmt: skip
+#: nav.csv's first line, which tells a navigation solution from a truth (truth.csv has none)
+NAV_CSV_MARK = "# insbench nav.csv: a navigation solution, not a truth"
 TRAJECTORY_UNITS = ("s", "deg", "deg", "m", "m/s", "m/s", "m/s", "deg", "deg", "deg", "m", "m", "m")
 #: Number formats of the trajectory columns (lat/lon to 1e-10 deg, metres to 1e-5 m).
 TRAJECTORY_FORMATS = ["%.6f", "%.10f", "%.10f"] + ["%.5f"] * 4 + ["%.6f"] * 3 + ["%.5f"] * 3
@@ -82,6 +91,10 @@ RATE_TOL = 0.05
 
 class LogError(ValueError):
     """A malformed log or trajectory file; the message is one line."""
+
+
+class MissingColumn(LogError):
+    """A file lacks a column it is read for."""
 
 
 def _unit(kind: str, name: str, table: dict[str, float]) -> float:
@@ -308,20 +321,27 @@ def gap_summary(t: ArrayLike, filled: ArrayLike | None) -> dict[str, Any]:
 def _read_table(path: Path, names: list[str], delimiter: str) -> tuple[dict[str, Array], Array]:
     """Columns ``names`` of a headed CSV as float arrays, and the file line of each row.
 
-    Blank lines are skipped; errors name the column and the file line (header = line 1).
+    Blank lines and leading ``#`` lines are skipped; errors name the column and the file
+    line (the first line is line 1).
     """
     try:
         with path.open(newline="", encoding="utf-8") as fh:
             rows = list(csv.reader(fh, delimiter=delimiter))
     except OSError as exc:
         raise LogError(f"{path}: cannot read ({exc.strerror})") from None
-    if not rows:
+    first = 0  # leading comment lines ("# ..."), as nav.csv's mark, come before the header
+    while first < len(rows) and rows[first] and rows[first][0].lstrip().startswith("#"):
+        first += 1
+    if first == len(rows):
         raise LogError(f"{path}: empty file, expected a header row")
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in rows[first]]
     missing = [n for n in names if n not in header]
     if missing:
-        raise LogError(f"{path}: missing column {missing[0]!r} (columns: {', '.join(header)})")
-    numbered = [(i + 2, r) for i, r in enumerate(rows[1:]) if r and any(c.strip() for c in r)]
+        raise MissingColumn(
+            f"{path}: missing column {missing[0]!r} (columns: {', '.join(header)})"
+        )
+    body_rows = enumerate(rows[first + 1 :])
+    numbered = [(first + i + 2, r) for i, r in body_rows if r and any(c.strip() for c in r)]
     if not numbered:
         raise LogError(f"{path}: no data rows")
     lines = np.array([ln for ln, _ in numbered])
@@ -614,9 +634,9 @@ class Trajectory:
 def write_nav_csv(path: str | Path, nav: Any, origin_lla: ArrayLike) -> Path:
     """Write a navigation solution as nav.csv atomically (the truth.csv columns and formats).
 
-    ``nav`` has ``t``, ``lat``, ``lon``, ``alt``, ``v_n`` and ``rpy`` (e.g.
-    :class:`ins.strapdown.NavSolution`); ``origin_lla`` (lat rad, lon rad, alt m) is the
-    origin of the north/east/down columns.
+    Its first line is :data:`NAV_CSV_MARK`, then the header. ``nav`` has ``t``, ``lat``,
+    ``lon``, ``alt``, ``v_n`` and ``rpy`` (e.g. :class:`ins.strapdown.NavSolution`);
+    ``origin_lla`` (lat rad, lon rad, alt m) is the origin of the north/east/down columns.
     """
     lat0, lon0, alt0 = (float(v) for v in np.asarray(origin_lla, dtype=float).reshape(3))
     lla = np.column_stack([nav.lat, nav.lon, nav.alt])
@@ -632,26 +652,44 @@ def write_nav_csv(path: str | Path, nav: Any, origin_lla: ArrayLike) -> Path:
             table,
             fmt=TRAJECTORY_FORMATS,
             delimiter=",",
-            header=",".join(TRAJECTORY_COLUMNS),
+            header=NAV_CSV_MARK + "\n" + ",".join(TRAJECTORY_COLUMNS),
             comments="",
         )
 
     return atomic_write(path, write)
 
 
-def read_trajectory_csv(path: str | Path) -> Trajectory:
-    """Read truth.csv or nav.csv (degrees at the edge, radians inside); validated."""
+def read_trajectory_csv(path: str | Path, *, truth: bool = False) -> Trajectory:
+    """Read truth.csv or nav.csv (degrees at the edge, radians inside); validated.
+
+    With ``truth``, the file is to be scored against, and a navigation solution (a nav.csv,
+    whose first line is :data:`NAV_CSV_MARK`) is refused: scored against itself, a run
+    would read 0 m.
+    """
     path = Path(path)
-    tab, lines = _read_table(path, list(TRAJECTORY_COLUMNS), ",")
-    t = tab["t"]
+    try:
+        tab, lines = _read_table(path, list(TRAJECTORY_COLUMNS), ",")
+    except MissingColumn as exc:
+        try:  # a file of before the names carried their units
+            old, lines = _read_table(path, list(LEGACY_TRAJECTORY_COLUMNS), ",")
+        except MissingColumn:
+            raise exc from None
+        pairs = zip(TRAJECTORY_COLUMNS, LEGACY_TRAJECTORY_COLUMNS, strict=True)
+        tab = {n: old[o] for n, o in pairs}
+    if truth:
+        with path.open(encoding="utf-8") as fh:
+            if fh.readline().strip() == NAV_CSV_MARK:
+                raise LogError(f"{path}: a navigation solution (nav.csv), not a truth; "
+                               "expected a truth.csv")  # fmt: skip
+    t = tab["t_s"]
     validate_time(t, str(path), lines=lines, uniform=False)
     d2r = earth.DEG_TO_RAD
     return Trajectory(
         t=t,
-        lat=tab["lat"] * d2r,
-        lon=tab["lon"] * d2r,
-        alt=tab["alt"],
-        v_n=np.column_stack([tab["v_n"], tab["v_e"], tab["v_d"]]),
-        rpy=np.column_stack([tab["roll"], tab["pitch"], tab["yaw"]]) * d2r,
-        ned=np.column_stack([tab["north"], tab["east"], tab["down"]]),
+        lat=tab["lat_deg"] * d2r,
+        lon=tab["lon_deg"] * d2r,
+        alt=tab["alt_m"],
+        v_n=np.column_stack([tab["v_n_m_s"], tab["v_e_m_s"], tab["v_d_m_s"]]),
+        rpy=np.column_stack([tab["roll_deg"], tab["pitch_deg"], tab["yaw_deg"]]) * d2r,
+        ned=np.column_stack([tab["north_m"], tab["east_m"], tab["down_m"]]),
     )

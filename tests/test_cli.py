@@ -57,8 +57,12 @@ def test_trial_writes_the_documented_outputs(static_trial):
     ):
         assert key in m
     truth_cols = (static_trial / "truth.csv").read_text().splitlines()[0]
-    nav_cols = (static_trial / "nav.csv").read_text().splitlines()[0]
-    assert truth_cols == nav_cols == "t,lat,lon,alt,v_n,v_e,v_d,roll,pitch,yaw,north,east,down"
+    mark, nav_cols = (static_trial / "nav.csv").read_text().splitlines()[:2]
+    assert truth_cols == nav_cols == (  # degrees at the edge, and the names say so
+        "t_s,lat_deg,lon_deg,alt_m,v_n_m_s,v_e_m_s,v_d_m_s,roll_deg,pitch_deg,yaw_deg,"
+        "north_m,east_m,down_m"
+    )
+    assert mark == "# insbench nav.csv: a navigation solution, not a truth"
     assert (static_trial / "imu.csv").read_text().splitlines()[0] == (
         "t,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z"
     )
@@ -103,6 +107,17 @@ def test_nav_on_the_trial_log_reproduces_the_trial(static_trial, tmp_path):
     assert b["alignment"]["method"] == "known_heading"
     assert b["final_error_m"] == pytest.approx(a["final_error_m"], rel=1e-3, abs=1e-3)
     assert b["twodrms_m"] == pytest.approx(a["twodrms_m"], rel=1e-3, abs=1e-3)
+
+
+def test_nav_refuses_a_nav_csv_as_its_truth_before_it_navigates(static_trial, tmp_path, capsys):
+    """Scored against a navigation solution (its own, say) a run would read 0 m: exit 2, one
+    line, before the navigation, so nothing is written."""
+    out = tmp_path / "o"
+    args = ["nav", str(static_trial / "imu.csv"), "--out", str(out), *_trial_init(static_trial)]
+    assert main([*args, "--truth", str(static_trial / "nav.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "a navigation solution (nav.csv), not a truth" in err
+    assert not out.exists()
 
 
 def _trial_and_nav(tmp_path, trial_args, nav_args=()):
@@ -438,7 +453,7 @@ def test_same_seed_same_bytes_through_the_cli(tmp_path):
         )
     for name in ("truth.csv", "imu.csv", "nav.csv"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
-    nav = np.loadtxt(tmp_path / "a" / "nav.csv", delimiter=",", skiprows=1)
+    nav = np.loadtxt(tmp_path / "a" / "nav.csv", delimiter=",", skiprows=2)
     assert np.all(np.isfinite(nav))
 
 
@@ -848,8 +863,8 @@ def test_nav_bridges_dropped_samples_when_asked(static_trial, tmp_path, capsys):
     na = (tmp_path / "whole" / "nav.csv").read_text().splitlines()
     nb = (tmp_path / "bridged" / "nav.csv").read_text().splitlines()
     assert len(na) == len(nb)
-    k = [i for i, r in enumerate(na[1:]) if float(r.split(",")[0]) < 19.4]
-    assert k and na[1 : k[-1] + 2] == nb[1 : k[-1] + 2]
+    k = [i for i, r in enumerate(na[2:]) if float(r.split(",")[0]) < 19.4]  # after the mark
+    assert k and na[: k[-1] + 3] == nb[: k[-1] + 3]  # and the header
     assert na != nb
     p = run_cli("nav", str(gapped), "--out", str(tmp_path / "bad"), "--max-gap-s", "-1")
     assert p.returncode == 2 and "--max-gap-s = -1.0: expected a number >= 0" in p.stderr
@@ -940,7 +955,7 @@ def test_drive_writes_its_outputs_and_says_how_far_the_car_went(tmp_path, capsys
     line = capsys.readouterr().err.strip()
     assert "\n" not in line and line.startswith("triangle-3 seed 1: ")
     rows = np.genfromtxt(tmp_path / "truth.csv", delimiter=",", names=True)
-    dist = float(np.sum(np.hypot(np.diff(rows["north"]), np.diff(rows["east"]))))
+    dist = float(np.sum(np.hypot(np.diff(rows["north_m"]), np.diff(rows["east_m"]))))
     said = float(line.split(" s, ")[1].split(" m driven")[0])
     assert said == pytest.approx(dist, abs=0.05)  # print rounding, and a flat lawn's height
     from bench.course import Course
@@ -949,5 +964,5 @@ def test_drive_writes_its_outputs_and_says_how_far_the_car_went(tmp_path, capsys
     lap = Course(load_scenario("triangle-3").course).lap_length  # 40 m sides, 6 m fillets
     assert said == pytest.approx(lap, rel=0.02)  # one lap, as planned
     top = float(line.split("top speed ")[1].split(" m/s")[0])
-    assert top == pytest.approx(np.hypot(rows["v_n"], rows["v_e"]).max(), abs=0.01)
+    assert top == pytest.approx(np.hypot(rows["v_n_m_s"], rows["v_e_m_s"]).max(), abs=0.01)
     assert top == pytest.approx(4.0, abs=0.2)  # the scenario's cruise speed

@@ -162,7 +162,9 @@ def test_nav_csv_round_trip_matches_truth_format(tmp_path):
     q = attitude.quat_from_euler(*rpy.T)
     nav = sd.NavSolution(t, lla[:, 0], lla[:, 1], lla[:, 2], np.tile([3.0, -2.0, 0.0], (n, 1)), q)
     path = insio.write_nav_csv(tmp_path / "nav.csv", nav, SITE)
-    assert path.read_text().splitlines()[0] == ",".join(insio.TRAJECTORY_COLUMNS)
+    assert path.read_text().splitlines()[:2] == [
+        insio.NAV_CSV_MARK, ",".join(insio.TRAJECTORY_COLUMNS)
+    ]  # fmt: skip
     assert not list(tmp_path.glob(".*tmp"))  # atomic: no temp file left
     tr = insio.read_trajectory_csv(path)
     np.testing.assert_allclose(tr.t, t, atol=1e-9)
@@ -173,8 +175,43 @@ def test_nav_csv_round_trip_matches_truth_format(tmp_path):
     text = path.read_text().splitlines()
     text[5], text[6] = text[6], text[5]
     (tmp_path / "bad.csv").write_text("\n".join(text) + "\n")
-    with pytest.raises(insio.LogError, match="backwards at line 7"):
+    with pytest.raises(insio.LogError, match="backwards at line 7"):  # the mark is line 1
         insio.read_trajectory_csv(tmp_path / "bad.csv")
+
+
+def test_a_trajectory_of_the_earlier_column_names_reads_the_same_and_nav_is_no_truth(tmp_path):
+    """truth.csv and nav.csv of before the names carried their units (``t, lat, ...``) read
+    as today's; a nav.csv (its first line the mark) is refused where a truth is wanted, a
+    truth.csv or a plain trajectory is not."""
+    n = 50
+    t = np.arange(n) * 0.05
+    lla = earth.lla_from_ned(*SITE, np.column_stack([2 * t, t, 0 * t]))
+    from ins import attitude
+
+    q = attitude.quat_from_euler(0.01 * t, -0.02 * t, np.linspace(-1, 1, n))
+    nav = sd.NavSolution(t, lla[:, 0], lla[:, 1], lla[:, 2], np.tile([2.0, 1.0, 0.0], (n, 1)), q)
+    path = insio.write_nav_csv(tmp_path / "nav.csv", nav, SITE)
+    lines = path.read_text().splitlines()
+    assert lines[0] == insio.NAV_CSV_MARK
+    old = tmp_path / "old.csv"  # as an earlier insbench wrote truth.csv
+    old.write_text("\n".join([",".join(insio.LEGACY_TRAJECTORY_COLUMNS), *lines[2:]]) + "\n")
+    a, b = insio.read_trajectory_csv(path), insio.read_trajectory_csv(old, truth=True)
+    for name in ("t", "lat", "lon", "alt", "v_n", "rpy", "ned"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    with pytest.raises(insio.LogError, match="a navigation solution .nav.csv., not a truth"):
+        insio.read_trajectory_csv(path, truth=True)
+    plain = tmp_path / "plain.csv"  # a header only: another tool's truth
+    plain.write_text("\n".join(lines[1:]) + "\n")
+    np.testing.assert_array_equal(insio.read_trajectory_csv(plain, truth=True).ned, a.ned)
+    mixed = tmp_path / "mixed.csv"  # neither set of names: the error names today's
+    mixed.write_text("\n".join([lines[1].replace("yaw_deg", "yaw"), *lines[2:]]) + "\n")
+    with pytest.raises(insio.LogError, match="missing column 'yaw_deg'"):
+        insio.read_trajectory_csv(mixed)
+    bad = tmp_path / "bad_old.csv"  # an old file's own error is its own, not "missing"
+    nan_alt = lines[4].replace(lines[4].split(",")[3], "nan", 1)
+    bad.write_text("\n".join([",".join(insio.LEGACY_TRAJECTORY_COLUMNS), *lines[2:4], nan_alt]))
+    with pytest.raises(insio.LogError, match="column alt is not finite"):
+        insio.read_trajectory_csv(bad)
 
 
 def _gapped(drop, n=200, rate=20.0):
