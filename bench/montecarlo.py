@@ -382,13 +382,6 @@ def run_mc(
         for job in jobs:
             keep(run_seed(job))
         return [done[s] for s in seeds]
-    from ins import kernels_cached
-
-    if any(a != "none" for a in aid_sets) and not kernels_cached():
-        # Every worker would compile the filter's kernels for itself (about a minute of a
-        # core each, at once): the first seed runs here instead, which compiles them once
-        # into the cache that the workers then load (or inherit, where they are forked).
-        keep(run_seed(jobs.pop(0)))
     with ProcessPoolExecutor(workers) as pool:
         futures = [pool.submit(run_seed, job) for job in jobs]
         try:

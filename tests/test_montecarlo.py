@@ -494,7 +494,6 @@ def test_a_failed_seed_stops_the_pool_and_keeps_what_finished(tmp_path, monkeypa
     """The seeds not yet started are dropped; each seed that finished is written, in any order."""
     import multiprocessing
 
-    import ins
     from bench import montecarlo as mc
     from bench.scenario import load_scenario
 
@@ -502,7 +501,6 @@ def test_a_failed_seed_stops_the_pool_and_keeps_what_finished(tmp_path, monkeypa
         pytest.skip("the fake worker reaches the pool by fork")
     monkeypatch.setenv("FAKE_SEED_DIR", str(tmp_path))
     monkeypatch.setattr(mc, "run_seed", _fake_seed)
-    monkeypatch.setattr(ins, "kernels_cached", lambda: True)  # every seed to the pool
     seeds = list(range(1, 41))
     with pytest.raises(mc.SeedFailed, match="seed 2: the physics diverged"):
         mc.run_mc(load_scenario("static-60"), seeds, ["zupt"], tmp_path / "mc", workers=2)
@@ -510,36 +508,6 @@ def test_a_failed_seed_stops_the_pool_and_keeps_what_finished(tmp_path, monkeypa
     written = {int(p.stem.split("-")[1]) for p in (tmp_path / "mc" / "trials").glob("seed-*.json")}
     assert len(ran) < 15  # the seeds not yet started when seed 2 failed are dropped
     assert written == ran - {2}  # each seed that finished is kept
-
-
-def _pid_seed(args):
-    """run_mc's worker, faked: which process ran the seed."""
-    scenario, seed, aid_sets, nees = args
-    return {"seed": seed, "pid": os.getpid(), "aids": {a: {"metrics": {}} for a in aid_sets}}
-
-
-@pytest.mark.parametrize("cached", [False, True])
-@pytest.mark.parametrize("aid_sets", [["none", "zupt"], ["none"]])
-def test_a_cold_filter_compiles_once_before_the_pool_not_in_every_worker(
-    monkeypatch, cached, aid_sets
-):
-    """Where numba's cache lacks the filter loop, the first seed runs in the calling process
-    (which compiles the kernels once) and the pool the rest; cached, or with no filter to
-    compile, every seed goes to the pool. The results keep their seed order either way."""
-    import multiprocessing
-
-    import ins
-    from bench import montecarlo as mc
-    from bench.scenario import load_scenario
-
-    if multiprocessing.get_start_method() != "fork":
-        pytest.skip("the fake worker reaches the pool by fork")
-    monkeypatch.setattr(mc, "run_seed", _pid_seed)
-    monkeypatch.setattr(ins, "kernels_cached", lambda: cached)
-    results = mc.run_mc(load_scenario("static-60"), [3, 1, 2, 5], aid_sets, workers=2)
-    assert [r["seed"] for r in results] == [3, 1, 2, 5]
-    here = [r["seed"] for r in results if r["pid"] == os.getpid()]
-    assert here == ([3] if not cached and aid_sets != ["none"] else [])
 
 
 def _diverged(r, aids, t=120.0):
