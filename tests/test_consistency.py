@@ -111,7 +111,12 @@ pytestmark = pytest.mark.xdist_group("consistency")
 
 @pytest.fixture(scope="module")
 def monte_carlo():
-    results = mc.run_mc(load_scenario("triangle-3-stops"), SEEDS, AID_SETS, nees=True, workers=2)
+    scenario = load_scenario("triangle-3-stops")
+    # The first seed here: on a cold numba cache it compiles the filter's kernels once, which
+    # the pool's workers then inherit, instead of each compiling them at once on the cores
+    # that the rest of the suite shares (about a minute of a core each).
+    results = mc.run_mc(scenario, SEEDS[:1], AID_SETS, nees=True, workers=1)
+    results += mc.run_mc(scenario, SEEDS[1:], AID_SETS, nees=True, workers=2)
     return results, mc.summarise(results, p=BAND_P)
 
 
