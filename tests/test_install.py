@@ -64,9 +64,11 @@ def _copy_compiled_kernels(src: Path) -> bool:
     """
     import ins
 
-    try:
+    try:  # numba's own naming of a source folder's sub-folder (private: may move)
         from numba.core.caching import _CacheLocator
-    except ImportError:
+
+        subpath = _CacheLocator.get_suitable_cache_subpath
+    except (ImportError, AttributeError):
         return False
     if os.environ.get("NUMBA_CACHE_DIR"):
         return False
@@ -75,7 +77,7 @@ def _copy_compiled_kernels(src: Path) -> bool:
         return False
 
     def sub(tree: Path) -> str:
-        return str(_CacheLocator.get_suitable_cache_subpath(str(tree / "ins" / "errorstate.py")))
+        return str(subpath(str(tree / "ins" / "errorstate.py")))
 
     if not (here / sub(ROOT)).is_dir():
         return False
