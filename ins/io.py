@@ -321,16 +321,18 @@ def gap_summary(t: ArrayLike, filled: ArrayLike | None) -> dict[str, Any]:
 def _read_table(path: Path, names: list[str], delimiter: str) -> tuple[dict[str, Array], Array]:
     """Columns ``names`` of a headed CSV as float arrays, and the file line of each row.
 
-    Blank lines and leading ``#`` lines are skipped; errors name the column and the file
-    line (the first line is line 1).
+    Blank lines and ``#`` lines before the header are skipped, and blank lines after it;
+    errors name the column and the file line (the first line is line 1).
     """
     try:
         with path.open(newline="", encoding="utf-8") as fh:
             rows = list(csv.reader(fh, delimiter=delimiter))
     except OSError as exc:
         raise LogError(f"{path}: cannot read ({exc.strerror})") from None
-    first = 0  # leading comment lines ("# ..."), as nav.csv's mark, come before the header
-    while first < len(rows) and rows[first] and rows[first][0].lstrip().startswith("#"):
+    first = 0  # leading comment lines ("# ...", as nav.csv's mark) and blank lines
+    while first < len(rows) and (
+        not any(c.strip() for c in rows[first]) or rows[first][0].lstrip().startswith("#")
+    ):
         first += 1
     if first == len(rows):
         raise LogError(f"{path}: empty file, expected a header row")

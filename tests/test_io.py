@@ -118,6 +118,22 @@ def test_malformed_logs_get_one_clear_error(tmp_path, good_rows, edit, header, m
     assert "\n" not in str(exc.value) and isinstance(exc.value, ValueError)
 
 
+def test_a_log_may_open_with_comment_lines_and_errors_count_them(tmp_path, good_rows):
+    """Loggers often write a few "# ..." lines before the header: they are skipped, and an
+    error's line number is still the file's own line."""
+    plain = insio.read_csv_log(_write_csv(tmp_path / "a.csv", HEADER, good_rows), kind="point")
+    noted = _write_csv(tmp_path / "b.csv", "# logger 1.2\n# site: lawn\n" + HEADER, good_rows)
+    log = insio.read_csv_log(noted, kind="point")
+    np.testing.assert_array_equal(log.gyro, plain.gyro)
+    rows = good_rows.astype(object)
+    rows[4, 2] = "abc"  # the 5th data row: line 6 after the header, 8 after two notes
+    bad = _write_csv(tmp_path / "c.csv", "# logger 1.2\n# site: lawn\n" + HEADER, rows)
+    with pytest.raises(insio.LogError, match="column gyro_y has 'abc' at line 8"):
+        insio.read_csv_log(bad, kind="point")
+    with pytest.raises(insio.LogError, match="empty file, expected a header row"):
+        insio.read_csv_log(_write_csv(tmp_path / "d.csv", "# only a note", []), kind="point")
+
+
 def test_unknown_units_kind_and_other_defects(tmp_path, good_rows):
     p = _write_csv(tmp_path / "imu.csv", HEADER, good_rows)
     with pytest.raises(insio.LogError, match="gyro unit 'rpm'"):
