@@ -335,3 +335,16 @@ def test_stamps_that_jitter_need_a_wider_rate_tol(tmp_path):
     np.testing.assert_array_equal(log.t[~log.filled], ts[keep])
     with pytest.raises(insio.LogError, match=r"rate_tol = 0.5: expected a fraction in \(0, 0.5\)"):
         insio.read_imu_csv(p, rate_tol=0.5)
+
+
+def test_the_readme_documents_the_trajectory_columns_as_written():
+    """The README's table of trial outputs lists truth.csv's columns; they are the code's."""
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    (row,) = [ln for ln in readme.splitlines() if ln.startswith("| `truth.csv` |")]
+    listed = row.split("`")[3]  # the first backticked span after the file's name
+    assert tuple(c.strip() for c in listed.split(",")) == insio.TRAJECTORY_COLUMNS
+    (nav_row,) = [ln for ln in readme.splitlines() if ln.startswith("| `nav.csv` |")]
+    assert f"`{insio.NAV_CSV_MARK}`" in nav_row
+
