@@ -41,6 +41,7 @@ from __future__ import annotations
 import csv
 import json
 import numbers
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -91,10 +92,6 @@ RATE_TOL = 0.05
 
 class LogError(ValueError):
     """A malformed log or trajectory file; the message is one line."""
-
-
-class MissingColumn(LogError):
-    """A file lacks a column it is read for."""
 
 
 def _unit(kind: str, name: str, table: dict[str, float]) -> float:
@@ -318,11 +315,15 @@ def gap_summary(t: ArrayLike, filled: ArrayLike | None) -> dict[str, Any]:
     return {"samples": int(f.sum()), "gaps": int(a.size), "longest_s": float(span.max() - dt)}
 
 
-def _read_table(path: Path, names: list[str], delimiter: str) -> tuple[dict[str, Array], Array]:
-    """Columns ``names`` of a headed CSV as float arrays, and the file line of each row.
+def _read_table(
+    path: Path, names: list[str], delimiter: str, alias: Sequence[str] = ()
+) -> tuple[dict[str, Array], Array, list[str]]:
+    """Columns ``names`` of a headed CSV as float arrays, each row's file line, the notes.
 
-    Blank lines and ``#`` lines before the header are skipped, and blank lines after it;
-    errors name the column and the file line (the first line is line 1).
+    The notes are the ``#`` lines before the header, stripped. ``alias``: the same columns
+    under other names, read (under ``names``' keys) where the header lacks one of ``names``
+    and has them all. Blank lines and ``#`` lines before the header are skipped, and blank
+    lines after it; errors name the file's column and line (the first line is line 1).
     """
     try:
         with path.open(newline="", encoding="utf-8") as fh:
@@ -336,12 +337,14 @@ def _read_table(path: Path, names: list[str], delimiter: str) -> tuple[dict[str,
         first += 1
     if first == len(rows):
         raise LogError(f"{path}: empty file, expected a header row")
+    notes = [delimiter.join(r).strip() for r in rows[:first] if any(c.strip() for c in r)]
     header = [h.strip() for h in rows[first]]
     missing = [n for n in names if n not in header]
+    cols = names
     if missing:
-        raise MissingColumn(
-            f"{path}: missing column {missing[0]!r} (columns: {', '.join(header)})"
-        )
+        if not alias or not all(a in header for a in alias):
+            raise LogError(f"{path}: missing column {missing[0]!r} (columns: {', '.join(header)})")
+        cols = list(alias)
     body_rows = enumerate(rows[first + 1 :])
     numbered = [(first + i + 2, r) for i, r in body_rows if r and any(c.strip() for c in r)]
     if not numbered:
@@ -352,7 +355,7 @@ def _read_table(path: Path, names: list[str], delimiter: str) -> tuple[dict[str,
         if len(r) != len(header):
             raise LogError(f"{path}: line {ln} has {len(r)} fields, the header {len(header)}")
     out = {}
-    for n in names:
+    for key, n in zip(names, cols, strict=True):
         j = header.index(n)
         try:
             col = np.array([r[j] for r in body], dtype=float)
@@ -370,8 +373,8 @@ def _read_table(path: Path, names: list[str], delimiter: str) -> tuple[dict[str,
             raise LogError(
                 f"{path}: column {n} is not finite ({col[bad[0]]}) at line {lines[bad[0]]}"
             )
-        out[n] = col
-    return out, lines
+        out[key] = col
+    return out, lines, notes
 
 
 def read_csv_log(
@@ -399,7 +402,7 @@ def read_csv_log(
     if kind not in KINDS:
         raise LogError(f"{path}: sample kind {kind!r}: expected one of {', '.join(KINDS)}")
     names = [columns.t, *columns.gyro, *columns.accel]
-    tab, lines = _read_table(path, names, columns.delimiter)
+    tab, lines, _ = _read_table(path, names, columns.delimiter)
     t = tab[columns.t] * TIME_UNITS[columns.time_unit]
     rate = validate_time(t, str(path), rate_hz, rate_tol, lines, max_gap_s=max_gap_s)
     gs = GYRO_UNITS[columns.gyro_unit] * np.asarray(columns.gyro_sign, dtype=float)
@@ -669,20 +672,13 @@ def read_trajectory_csv(path: str | Path, *, truth: bool = False) -> Trajectory:
     would read 0 m.
     """
     path = Path(path)
-    try:
-        tab, lines = _read_table(path, list(TRAJECTORY_COLUMNS), ",")
-    except MissingColumn as exc:
-        try:  # a file of before the names carried their units
-            old, lines = _read_table(path, list(LEGACY_TRAJECTORY_COLUMNS), ",")
-        except MissingColumn:
-            raise exc from None
-        pairs = zip(TRAJECTORY_COLUMNS, LEGACY_TRAJECTORY_COLUMNS, strict=True)
-        tab = {n: old[o] for n, o in pairs}
-    if truth:
-        with path.open(encoding="utf-8") as fh:
-            if fh.readline().strip() == NAV_CSV_MARK:
-                raise LogError(f"{path}: a navigation solution (nav.csv), not a truth; "
-                               "expected a truth.csv")  # fmt: skip
+    tab, lines, notes = _read_table(
+        path, list(TRAJECTORY_COLUMNS), ",", alias=LEGACY_TRAJECTORY_COLUMNS
+    )
+    if truth and notes[:1] == [NAV_CSV_MARK]:
+        raise LogError(
+            f"{path}: a navigation solution (nav.csv), not a truth; expected a truth.csv"
+        )
     t = tab["t_s"]
     validate_time(t, str(path), lines=lines, uniform=False)
     d2r = earth.DEG_TO_RAD
