@@ -164,19 +164,25 @@ def test_unknown_units_kind_and_other_defects(tmp_path, good_rows):
         insio.read_csv_log(_write_csv(tmp_path / "e.csv", HEADER, []), kind="point")
 
 
-def test_nav_csv_round_trip_matches_truth_format(tmp_path):
-    from bench.truth import CSV_COLUMNS
+def _nav_solution(n):
+    """A 20 Hz solution of ``n`` samples moving and turning; also its NED (m) and rpy (rad)."""
+    from ins import attitude
 
-    assert tuple(CSV_COLUMNS) == insio.TRAJECTORY_COLUMNS
-    n = 100
     t = np.arange(n) * 0.05
     ned = np.column_stack([3 * t, -2 * t, 0.1 * np.sin(t)])
     lla = earth.lla_from_ned(*SITE, ned)
     rpy = np.column_stack([0.01 * t, -0.02 * t, np.linspace(-3, 3, n)])
-    from ins import attitude
-
     q = attitude.quat_from_euler(*rpy.T)
-    nav = sd.NavSolution(t, lla[:, 0], lla[:, 1], lla[:, 2], np.tile([3.0, -2.0, 0.0], (n, 1)), q)
+    v = np.tile([3.0, -2.0, 0.0], (n, 1))
+    return sd.NavSolution(t, lla[:, 0], lla[:, 1], lla[:, 2], v, q), ned, rpy
+
+
+def test_nav_csv_round_trip_matches_truth_format(tmp_path):
+    from bench.truth import CSV_COLUMNS
+
+    assert tuple(CSV_COLUMNS) == insio.TRAJECTORY_COLUMNS
+    nav, ned, rpy = _nav_solution(100)
+    t, lla = nav.t, np.column_stack([nav.lat, nav.lon, nav.alt])
     path = insio.write_nav_csv(tmp_path / "nav.csv", nav, SITE)
     assert path.read_text().splitlines()[:2] == [
         insio.NAV_CSV_MARK, ",".join(insio.TRAJECTORY_COLUMNS)
@@ -199,14 +205,7 @@ def test_a_trajectory_of_the_earlier_column_names_reads_the_same_and_nav_is_no_t
     """truth.csv and nav.csv of before the names carried their units (``t, lat, ...``) read
     as today's; a nav.csv (its first line the mark) is refused where a truth is wanted, a
     truth.csv or a plain trajectory is not."""
-    n = 50
-    t = np.arange(n) * 0.05
-    lla = earth.lla_from_ned(*SITE, np.column_stack([2 * t, t, 0 * t]))
-    from ins import attitude
-
-    q = attitude.quat_from_euler(0.01 * t, -0.02 * t, np.linspace(-1, 1, n))
-    nav = sd.NavSolution(t, lla[:, 0], lla[:, 1], lla[:, 2], np.tile([2.0, 1.0, 0.0], (n, 1)), q)
-    path = insio.write_nav_csv(tmp_path / "nav.csv", nav, SITE)
+    path = insio.write_nav_csv(tmp_path / "nav.csv", _nav_solution(50)[0], SITE)
     lines = path.read_text().splitlines()
     assert lines[0] == insio.NAV_CSV_MARK
     old = tmp_path / "old.csv"  # as an earlier insbench wrote truth.csv
