@@ -32,6 +32,29 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
+def _parse(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argparse.Namespace:
+    """Parse, with an argument that no option takes reported by its own sub-command.
+
+    Argparse reports those as ``insbench: error``, from the top parser, whatever the
+    command. Here they are the command's, and a bare scenario name or TOML path, the likely
+    slip (``insbench trial static-60``), says which flag takes it.
+    """
+    args, extra = parser.parse_known_args(argv)
+    if not extra:
+        return args
+    from bench.scenario import scenario_names
+
+    sub: argparse.ArgumentParser = args.parser
+    message = f"unrecognized arguments: {' '.join(extra)}"
+    bare = [a for a in extra if not a.startswith("-")]
+    if hasattr(args, "scenario") and len(bare) == 1 and (
+        bare[0] in scenario_names() or bare[0].endswith(".toml")
+    ):
+        message += f" (a scenario is given as --scenario {bare[0]})"
+    sub.error(message)
+    raise AssertionError("unreachable")  # error() exits
+
+
 def _add_scenario_args(
     p: argparse.ArgumentParser, default: str = "triangle-3", seed: str = "run seed"
 ) -> None:
@@ -258,6 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/perf.json", help="output JSON (default: %(default)s)")
     p.add_argument("--quick", action="store_true", help="shorter runs (for smoke tests)")
     p.set_defaults(func=_cmd_perf)
+    for command in sub.choices.values():
+        command.set_defaults(parser=command)  # _parse reports a stray argument as its own
     return parser
 
 
@@ -528,7 +553,7 @@ def _toml_str(s: str) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``insbench`` console script."""
     os.environ.setdefault("MPLBACKEND", "Agg")
-    args = build_parser().parse_args(argv)
+    args = _parse(build_parser(), argv)
     try:
         return int(args.func(args) or 0)
     # bad input, and an output path that cannot be written (a directory in a file's place)

@@ -305,6 +305,35 @@ def test_bad_input_gets_one_line_and_exit_2(args, needle, capsys):
     assert len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize(
+    "args, line",
+    [
+        (["trial", "static-60"],
+         "insbench trial: error: unrecognized arguments: static-60 "
+         "(a scenario is given as --scenario static-60)"),
+        (["mc", "my.toml", "--seeds", "2"],
+         "insbench mc: error: unrecognized arguments: my.toml "
+         "(a scenario is given as --scenario my.toml)"),
+        (["trial", "--scenario", "static-60", "extra"],
+         "insbench trial: error: unrecognized arguments: extra"),
+        (["trial", "static-60", "triangle-3"],
+         "insbench trial: error: unrecognized arguments: static-60 triangle-3"),
+        (["nav", "a.npz", "b.npz", "--out", "x"],
+         "insbench nav: error: unrecognized arguments: b.npz"),
+        (["perf", "--no-such"], "insbench perf: error: unrecognized arguments: --no-such"),
+        (["scenarios", "static-60"],
+         "insbench scenarios: error: unrecognized arguments: static-60"),
+    ],
+)
+def test_a_stray_argument_is_its_commands_error(args, line, capsys):
+    """Argparse's own report is the top parser's (``insbench: error``) whatever the command;
+    here it names the command, and a bare scenario says which flag takes it."""
+    with pytest.raises(SystemExit) as exit_:
+        main(args)
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err == line + "\n"
+
+
 @pytest.mark.parametrize("command", ["report", "mc"])
 def test_an_output_that_cannot_be_written_fails_before_the_work(tmp_path, capsys, command):
     """A directory where report.md (summary.json) should go: one line and exit 2 at once,
