@@ -191,6 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("scenarios", help="list the shipped scenarios")
     p.set_defaults(func=_cmd_scenarios)
 
+    p = sub.add_parser("sensors", help="list the shipped sensor profiles (--sensor NAME)")
+    p.set_defaults(func=_cmd_sensors)
+
     p = sub.add_parser("config", help="print a scenario's fully resolved configuration as TOML")
     _add_scenario_args(p)
     p.set_defaults(func=_cmd_config)
@@ -378,6 +381,14 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
     for name in scenario_names():
         sys.stdout.write(f"{name:<20} {load_scenario(name).description}\n")
+    return 0
+
+
+def _cmd_sensors(args: argparse.Namespace) -> int:
+    from bench.sensors.profile import load_profile, profile_names
+
+    for name in profile_names():
+        sys.stdout.write(f"{name:<20} {load_profile(name).description}\n")
     return 0
 
 
