@@ -454,6 +454,80 @@ def test_unknown_units_in_the_log_metadata(static_trial, tmp_path):
     assert "Traceback" not in p.stderr
 
 
+@pytest.mark.parametrize("command, folder", [("scenarios", "scenarios"), ("sensors", "profiles")])
+def test_listing_names_every_shipped_file_with_its_description(command, folder, capsys):
+    """``insbench scenarios`` and ``insbench sensors``: a line a shipped TOML, its name (what
+    ``--scenario`` / ``--sensor`` take) and its description, read here from the files."""
+    import tomllib
+    from pathlib import Path
+
+    import bench
+
+    files = sorted((Path(bench.__file__).parent / folder).glob("*.toml"), key=lambda f: f.stem)
+    assert len(files) >= 3
+    assert main([command]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == len(files)
+    for line, f in zip(lines, files, strict=True):
+        name, description = line.split(maxsplit=1)
+        assert name == f.stem
+        assert description == tomllib.loads(f.read_text())["description"]
+
+
+def _readme_commands() -> list[str]:
+    """Every ``insbench`` command line of the README's code blocks, continuations joined."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "README.md").read_text()
+    lines = []
+    for block in re.findall(r"^```[a-z]*\n(.*?)^```", text, flags=re.S | re.M):
+        for line in block.replace("\\\n", " ").splitlines():
+            if line.startswith("insbench "):
+                lines.append(line.split(" # ")[0].strip())
+    return lines
+
+
+@pytest.mark.parametrize("line", _readme_commands())
+def test_every_readme_command_parses_and_its_settings_exist(line):
+    """Each command the README shows is one the parser takes as it stands, and its scenario
+    and ``--set`` keys load: a renamed flag or key breaks here, not in a user's shell."""
+    import shlex
+
+    from bench.cli import _parse, build_parser
+    from bench.scenario import load_scenario
+
+    args = _parse(build_parser(), shlex.split(line)[1:])
+    if hasattr(args, "scenario"):
+        load_scenario(args.scenario, args.sets)
+
+
+def test_the_readme_shows_commands():
+    commands = {c.split()[1] for c in _readme_commands()}
+    assert {"trial", "drive", "nav", "mc", "compare", "report", "sensors"} <= commands
+
+
+def test_every_flag_the_readmes_prose_names_is_its_commands(capsys):
+    """The inline ``insbench CMD --flag ...`` spans of the README, which may hold
+    placeholders (``--seed N``): each flag is in that command's ``--help``."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "README.md").read_text()
+    spans = re.findall(r"`(insbench [a-z]+[^`]*)`", text)
+    flags: dict[str, set[str]] = {}
+    for span in spans:
+        words = span.split()
+        flags.setdefault(words[1], set()).update(w for w in words[2:] if w.startswith("--"))
+    assert sum(map(len, flags.values())) >= 5
+    for command, named in flags.items():
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        usage = capsys.readouterr().out
+        for flag in named:
+            assert re.search(rf"(?<![\w-]){re.escape(flag)}(?![\w-])", usage), (command, flag)
+
+
 def test_config_prints_the_resolved_scenario(capsys):
     assert main(["config", "--scenario", "triangle-3-stops", "--set", "surface.roughness_m=0"]) == 0
     out = capsys.readouterr().out
