@@ -79,6 +79,20 @@ def _add_scenario_args(
     )
 
 
+def _add_sensor_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--sensor",
+        default=None,
+        help="sensor profile name (insbench sensors) or TOML path (default: the scenario's)",
+    )
+
+
+def _sensor_set(args: argparse.Namespace) -> None:
+    """``--sensor NAME`` as the ``--set sensor.profile`` it stands for, after the others."""
+    if args.sensor is not None:
+        args.sets = [*args.sets, f"sensor.profile={_toml_str(args.sensor)}"]
+
+
 def _add_nav_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--align",
@@ -116,9 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("trial", help="drive, emit IMU samples, navigate and score")
     _add_scenario_args(p)
-    p.add_argument(
-        "--sensor", default=None, help="sensor profile name or TOML path (default: the scenario's)"
-    )
+    _add_sensor_arg(p)
     p.add_argument("--out", default="runs/trial", help="output directory (default: %(default)s)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--aids", default=None, help="aid set (default: the scenario's nav.aids)")
@@ -196,6 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("config", help="print a scenario's fully resolved configuration as TOML")
     _add_scenario_args(p)
+    _add_sensor_arg(p)
     p.set_defaults(func=_cmd_config)
 
     p = sub.add_parser("figures", help="regenerate the figures in results/ from seeded runs")
@@ -245,6 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
         "consistency. A navigation that diverges is that aid set's result on that seed.",
     )
     _add_scenario_args(p, default="triangle-3-stops", seed="first seed (then SEED+1, ...)")
+    _add_sensor_arg(p)
     p.add_argument("--seeds", type=int, default=10, help="number of seeds (default: %(default)s)")
     p.add_argument(
         "--aids",
@@ -317,12 +331,9 @@ def _cmd_drive(args: argparse.Namespace) -> int:
 def _cmd_trial(args: argparse.Namespace) -> int:
     from bench import trial
 
-    sets = list(args.sets)
-    if args.sensor is not None:
-        sets.append(f"sensor.profile={_toml_str(args.sensor)}")
+    _sensor_set(args)
     if args.aids is not None:
-        sets.append(f"nav.aids={_toml_str(args.aids)}")
-    args.sets = sets
+        args.sets = [*args.sets, f"nav.aids={_toml_str(args.aids)}"]
     scenario = _scenario(args)
     out = _out_dir(args, "metrics.json")
     result = trial.run_trial(scenario, args.seed, out, figures=not args.no_figures)
@@ -395,6 +406,7 @@ def _cmd_sensors(args: argparse.Namespace) -> int:
 def _cmd_config(args: argparse.Namespace) -> int:
     from bench.config import dumps_toml, to_dict
 
+    _sensor_set(args)
     sys.stdout.write(dumps_toml(to_dict(_scenario(args))))
     return 0
 
@@ -451,6 +463,7 @@ def _cmd_mc(args: argparse.Namespace) -> int:
         raise UsageError(
             f"--aids = {args.aids!r}: expected a comma-separated list of distinct aid sets"
         )
+    _sensor_set(args)
     scenario = _scenario(args)
     out = Path(args.out)
     seeds = list(range(args.seed, args.seed + args.seeds))

@@ -38,6 +38,9 @@ class ConfigError(ValueError):
         shown = repr(value) if not isinstance(value, float) else f"{value:g}"
         super().__init__(f"{key} = {shown}: expected {expected}")
 
+    def __reduce__(self):  # noqa: ANN204 - raised in a process pool's worker, re-raised here
+        return type(self), (self.key, self.value, self.expected)
+
 
 def param(
     default: Any,

@@ -139,6 +139,12 @@ class SensorConfig:
         le=50.0,
     )
 
+    def validate(self) -> None:
+        """Load the profile, so that a bad one is refused on load, not in a trial or a worker."""
+        from bench.sensors.profile import load_profile
+
+        load_profile(self.profile)
+
 
 @dataclass(frozen=True)
 class NavConfig:

@@ -786,16 +786,55 @@ def test_a_failed_seed_of_a_pooled_mc_is_one_line_naming_it(tmp_path, monkeypatc
     assert len(err.strip().splitlines()) == 1
 
 
+def test_bad_input_found_in_a_pooled_worker_is_one_line_and_exit_2(
+    tmp_path, monkeypatch, capsys
+):
+    """A ConfigError raised in a worker (here by a patched car; a sensor profile's rate
+    against the scenario's step is checked there) crossed the pool as a BrokenProcessPool
+    traceback: it did not unpickle."""
+    from bench.car import Car
+    from bench.config import ConfigError
+
+    def bad(self, data, sl, sr, drive):  # noqa: ANN001, ANN202 - forked into the workers
+        raise ConfigError("sensor.output.rate_hz", 21.0, "a divisor of the physics rate")
+
+    monkeypatch.setattr(Car, "set_controls", bad)
+    short = ["course.side_m=20", "course.corner_radius_m=2", "drive.laps=1"]
+    sets = [x for s in short for x in ("--set", s)]
+    args = ["mc", "--scenario", "triangle-3", *sets, "--seeds", "2", "--workers", "2"]
+    assert main([*args, "--aids", "zupt", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "insbench mc: error: sensor.output.rate_hz = 21: expected a divisor of the physics "
+        "rate\n"
+    )
+
+
+@pytest.mark.parametrize("flag", [["--sensor", "no-such"], ["--set", 'sensor.profile="no-such"']])
+def test_an_unknown_sensor_profile_is_refused_on_load(flag, tmp_path, capsys):
+    """Before the scenario's sensor profile was read in the trial; ``mc`` over two seeds
+    then ended in a worker, as a traceback."""
+    for command in (["config"], ["mc", "--seeds", "2", "--out", str(tmp_path / "mc")]):
+        assert main([*command, *flag]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"insbench {command[0]}: error: sensor.profile = 'no-such': ")
+        assert len(err.splitlines()) == 1
+    assert not (tmp_path / "mc").exists()
+
+
 def test_the_failures_cross_a_process_boundary():
     import pickle
 
+    from bench.config import ConfigError
     from bench.montecarlo import SeedFailed
     from bench.sim import DriveFailed, SimulationDiverged
     from ins.errors import NavigationDiverged
+    from ins.io import LogError
 
     failures = (
         SimulationDiverged("chassis", 12.5, "nan in qacc"), DriveFailed(0.2, 51.8),
         NavigationDiverged(49.9, "zupt"), SeedFailed(7, "navigation diverged"),
+        ConfigError("drive.laps", 0, "an integer >= 1"), LogError("imu.csv: line 3: NaN"),
     )  # fmt: skip
     for exc in failures:
         back = pickle.loads(pickle.dumps(exc))
