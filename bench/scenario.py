@@ -139,12 +139,6 @@ class SensorConfig:
         le=50.0,
     )
 
-    def validate(self) -> None:
-        """Load the profile, so that a bad one is refused on load, not in a trial or a worker."""
-        from bench.sensors.profile import load_profile
-
-        load_profile(self.profile)
-
 
 @dataclass(frozen=True)
 class NavConfig:
@@ -307,6 +301,29 @@ class Scenario:
     odometer: OdometerConfig = OdometerConfig()
     gnss: GnssConfig = GnssConfig()
     nav: NavConfig = NavConfig()
+
+    def validate(self) -> None:
+        """Check the sensor profile and the rates that the physics step must divide, on load.
+
+        Before, a trial found them half-way, or a pool's worker did: an unknown profile, or
+        the truth's rate as ``rate_hz = 7``, without its key.
+        """
+        from bench.sensors.profile import load_profile
+
+        dt = self.sim.timestep_s
+        ratio = 1.0 / (self.sim.truth_rate_hz * dt)
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+            raise ConfigError(
+                "sim.truth_rate_hz", self.sim.truth_rate_hz,
+                f"an integer divisor of the physics rate {1.0 / dt:g} Hz (sim.timestep_s = {dt:g})",
+            )  # fmt: skip
+        profile = load_profile(self.sensor.profile)
+        try:
+            profile.check_rate(dt)
+        except ConfigError as exc:
+            raise ConfigError(
+                "sim.timestep_s", dt, f"a step that suits the {profile.name} profile ({exc})"
+            ) from None
 
 
 def scenario_names() -> list[str]:

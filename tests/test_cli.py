@@ -810,14 +810,29 @@ def test_bad_input_found_in_a_pooled_worker_is_one_line_and_exit_2(
     )
 
 
-@pytest.mark.parametrize("flag", [["--sensor", "no-such"], ["--set", 'sensor.profile="no-such"']])
-def test_an_unknown_sensor_profile_is_refused_on_load(flag, tmp_path, capsys):
-    """Before the scenario's sensor profile was read in the trial; ``mc`` over two seeds
-    then ended in a worker, as a traceback."""
+@pytest.mark.parametrize(
+    "flag, line",
+    [
+        (["--sensor", "no-such"], "sensor.profile = 'no-such': expected one of "),
+        (["--set", 'sensor.profile="no-such"'], "sensor.profile = 'no-such': expected one of "),
+        (["--set", "sim.truth_rate_hz=7"],
+         "sim.truth_rate_hz = 7: expected an integer divisor of the physics rate 500 Hz "
+         "(sim.timestep_s = 0.002)"),
+        (["--sensor", "{tmp}/p30.toml"],
+         "sim.timestep_s = 0.002: expected a step that suits the p30 profile (output.rate_hz = "
+         "30: expected an integer divisor of the physics rate 500 Hz)"),
+    ],
+)
+def test_a_bad_profile_or_rate_is_refused_on_load(flag, line, tmp_path, capsys):
+    """Before, the scenario's sensor profile and its rates were checked in the trial, half-way
+    (the truth's rate as ``rate_hz = 7``, without its key); ``mc`` over two seeds then ended
+    in a worker, as a traceback."""
+    (tmp_path / "p30.toml").write_text('name = "p30"\n[output]\nrate_hz = 30\n')
+    flag = [f.format(tmp=tmp_path) for f in flag]
     for command in (["config"], ["mc", "--seeds", "2", "--out", str(tmp_path / "mc")]):
         assert main([*command, *flag]) == 2
         err = capsys.readouterr().err
-        assert err.startswith(f"insbench {command[0]}: error: sensor.profile = 'no-such': ")
+        assert err.startswith(f"insbench {command[0]}: error: {line}"), err
         assert len(err.splitlines()) == 1
     assert not (tmp_path / "mc").exists()
 
