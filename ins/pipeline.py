@@ -35,12 +35,26 @@ from ins.imu_model import ImuErrorModel
 Array = NDArray[np.float64]
 
 
-def require_finite(sol: strapdown.NavSolution, aids: str) -> None:
-    """Raise :class:`NavigationDiverged` at the first row of ``sol`` that is not finite."""
+def require_finite(
+    sol: strapdown.NavSolution, aids: str, heading_sigma: ArrayLike | None = None
+) -> None:
+    """Raise :class:`NavigationDiverged` at the first row of ``sol`` that is not finite.
+
+    ``heading_sigma`` (rad, a row per row of ``sol``): the filter's heading 1-sigma, whose
+    median over the 10 s before that row the error reports.
+    """
     rows = np.column_stack([sol.lat, sol.lon, sol.alt, sol.v_n, sol.q_nb])
     bad = ~np.isfinite(rows).all(axis=1)
-    if bad.any():
-        raise NavigationDiverged(float(sol.t[np.argmax(bad)]), aids)
+    if not bad.any():
+        return
+    t_bad = float(sol.t[np.argmax(bad)])
+    sigma_deg = None
+    if heading_sigma is not None:
+        h = np.asarray(heading_sigma, float).reshape(sol.t.size)
+        before = (sol.t >= t_bad - 10.0) & (sol.t < t_bad) & np.isfinite(h)
+        if before.any():
+            sigma_deg = float(np.degrees(np.median(h[before])))
+    raise NavigationDiverged(t_bad, aids, sigma_deg)
 
 
 @dataclass(frozen=True)
@@ -405,5 +419,10 @@ def navigate(
             calibrated=cal is not None,
             filled=None if fill is None else fill[sel],
         )
-    require_finite(sol, options.aids)
+    heading = None  # an aided run's heading sigma, which may say why it diverged
+    if "result" in extras:
+        from ins.errorstate import STATE_LABELS
+
+        heading = extras["result"].sigma[:, STATE_LABELS.index("psi_d_rad")]
+    require_finite(sol, options.aids, heading)
     return NavRun(sol, alignment, cal, t_start, extras, init)

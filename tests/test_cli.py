@@ -848,7 +848,8 @@ def test_the_failures_cross_a_process_boundary():
 
     failures = (
         SimulationDiverged("chassis", 12.5, "nan in qacc"), DriveFailed(0.2, 51.8),
-        NavigationDiverged(49.9, "zupt"), SeedFailed(7, "navigation diverged"),
+        NavigationDiverged(49.9, "zupt"), NavigationDiverged(913.8, "nhc", 41.2),
+        SeedFailed(7, "navigation diverged"),
         ConfigError("drive.laps", 0, "an integer >= 1"), LogError("imu.csv: line 3: NaN"),
     )  # fmt: skip
     for exc in failures:

@@ -410,6 +410,33 @@ def test_a_solution_that_stops_being_finite_names_the_time_it_did():
     with pytest.raises(NavigationDiverged, match=r"t = 10\.150 s \(aids zupt\)") as exc:
         require_finite(sol, "zupt")
     assert exc.value.time_s == t[3]
+    assert "heading sigma" not in str(exc.value) and exc.value.heading_sigma_deg is None
+
+
+def test_a_divergence_names_a_heading_sigma_beyond_small_angles():
+    """The median of the filter's heading sigma over the 10 s before the first non-finite
+    row (the non-finite rows after it left out), named as the likely cause above 20 deg."""
+    from ins.errors import NavigationDiverged
+    from ins.pipeline import require_finite
+    from ins.strapdown import NavSolution
+
+    n = 400  # 20 s at 20 Hz
+    t = 900.0 + 0.05 * np.arange(n)
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    sol = NavSolution(t, np.full(n, 0.65), np.full(n, 2.2), np.full(n, 50.0), np.zeros((n, 3)), q)
+    sol.v_n[300:, 0] = np.nan  # from t = 915 s
+    for sigma_deg, named in ((41.0, True), (12.0, False)):
+        heading = np.radians(np.full(n, sigma_deg))
+        heading[:100] = np.radians(90.0)  # more than 10 s before: not counted
+        heading[250:] = np.radians(1e6)  # the blow-up's last 2.5 s: outliers the median drops
+        heading[300:] = np.nan
+        with pytest.raises(NavigationDiverged) as exc:
+            require_finite(sol, "zupt+nhc+odo", heading)
+        assert exc.value.time_s == t[300]
+        assert exc.value.heading_sigma_deg == pytest.approx(sigma_deg)
+        message = str(exc.value)
+        assert (f"heading sigma had grown to {sigma_deg:.0f} deg" in message) is named
+        assert message.startswith("navigation diverged at t = 915.000 s (aids zupt+nhc+odo)")
 
 
 def test_samples_put_back_for_dropped_ones_are_no_evidence_at_the_start():
