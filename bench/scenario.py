@@ -318,6 +318,20 @@ class Scenario:
                 f"an integer divisor of the physics rate {1.0 / dt:g} Hz (sim.timestep_s = {dt:g})",
             )  # fmt: skip
         profile = load_profile(self.sensor.profile)
+        # The temperature bias is a coefficient over the operating range; outside it the
+        # profile says nothing (80 degC on the paper's C3A-02: 0.22 g of bias, and the
+        # alignment refused the log as not static).
+        lo = max(profile.gyro.operating_temperature_c[0], profile.accel.operating_temperature_c[0])
+        hi = min(profile.gyro.operating_temperature_c[1], profile.accel.operating_temperature_c[1])
+        span = f"within the {profile.name} profile's operating range {lo:g} to {hi:g} degC"
+        t0, rise = self.sensor.temperature_c, self.sensor.temperature_rise_c
+        if not lo <= t0 <= hi:
+            raise ConfigError("sensor.temperature_c", t0, span)
+        if not lo <= t0 + rise <= hi:
+            raise ConfigError(
+                "sensor.temperature_rise_c", rise, f"a rise that keeps temperature_c + rise = "
+                f"{t0 + rise:g} degC {span}",
+            )  # fmt: skip
         try:
             profile.check_rate(dt)
         except ConfigError as exc:

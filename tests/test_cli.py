@@ -818,6 +818,12 @@ def test_bad_input_found_in_a_pooled_worker_is_one_line_and_exit_2(
         (["--set", "sim.truth_rate_hz=7"],
          "sim.truth_rate_hz = 7: expected an integer divisor of the physics rate 500 Hz "
          "(sim.timestep_s = 0.002)"),
+        (["--set", "sensor.temperature_c=80"],
+         "sensor.temperature_c = 80: expected within the paper profile's operating range -10 to "
+         "60 degC"),
+        (["--set", "sensor.temperature_rise_c=40"],
+         "sensor.temperature_rise_c = 40: expected a rise that keeps temperature_c + rise = 65 "
+         "degC within the paper profile's operating range -10 to 60 degC"),
         (["--sensor", "{tmp}/p30.toml"],
          "sim.timestep_s = 0.002: expected a step that suits the p30 profile (output.rate_hz = "
          "30: expected an integer divisor of the physics rate 500 Hz)"),
@@ -826,7 +832,8 @@ def test_bad_input_found_in_a_pooled_worker_is_one_line_and_exit_2(
 def test_a_bad_profile_or_rate_is_refused_on_load(flag, line, tmp_path, capsys):
     """Before, the scenario's sensor profile and its rates were checked in the trial, half-way
     (the truth's rate as ``rate_hz = 7``, without its key); ``mc`` over two seeds then ended
-    in a worker, as a traceback."""
+    in a worker, as a traceback. A temperature outside the profile's operating range, where
+    its temperature coefficient says nothing, ended in the alignment (as not static)."""
     (tmp_path / "p30.toml").write_text('name = "p30"\n[output]\nrate_hz = 30\n')
     flag = [f.format(tmp=tmp_path) for f in flag]
     for command in (["config"], ["mc", "--seeds", "2", "--out", str(tmp_path / "mc")]):
