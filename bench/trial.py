@@ -485,6 +485,28 @@ def _write_filter_outputs(out: Path, run: Any, paths: dict[str, str]) -> None:
         paths.update({k: str(v) for k, v in writer(out).items()})
 
 
+def _check_initial_flags(args: Any) -> None:
+    """Check the ``insbench nav`` initial-condition flags, in the flags' own units.
+
+    The position in the ranges of a log spec's ``[site]`` (:class:`LogSite`).
+    """
+    import math
+
+    from bench.config import ConfigError, from_dict
+
+    flags = {"lat_deg": "--init-lat-deg", "lon_deg": "--init-lon-deg", "alt_m": "--init-alt-m"}
+    given = {k: getattr(args, "init_" + k) for k in flags if getattr(args, "init_" + k) is not None}
+    try:
+        from_dict(LogSite, given)
+    except ConfigError as exc:
+        raise ConfigError(flags[exc.key], exc.value, exc.expected) from None
+    yaw, sigma = args.init_yaw_deg, args.init_yaw_sigma_deg
+    if yaw is not None and not math.isfinite(yaw):
+        raise ConfigError("--init-yaw-deg", yaw, "a finite number (deg)")
+    if not (math.isfinite(sigma) and sigma >= 0.0):
+        raise ConfigError("--init-yaw-sigma-deg", sigma, "a number >= 0 (deg)")
+
+
 def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     """``insbench nav``: run the INS on a log file and, with ``--truth``, score it."""
     from ins import io as ins_io
@@ -502,6 +524,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         if args.log_spec
         else ins_io.read_imu_log(args.imu, gap, tol)
     )
+    _check_initial_flags(args)
     # the truth before the run: a bad --truth ends it before the navigation, not after
     truth = None if args.truth is None else ins_io.read_trajectory_csv(args.truth, truth=True)
     start = log.meta.get("initial_position") or {}

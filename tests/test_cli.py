@@ -771,6 +771,30 @@ def test_bad_imu_delay_is_a_one_line_error(static_trial, tmp_path, capsys, delay
     assert "--imu-delay-s" in err and err.count("\n") == 1
 
 
+@pytest.mark.parametrize(
+    "flags, line",
+    [
+        (["--init-lat-deg", "100"], "--init-lat-deg = 100: expected a number >= -89 and <= 89"),
+        (["--init-lat-deg", "nan"], "--init-lat-deg = nan: expected a finite number"),
+        (["--init-lon-deg", "500"], "--init-lon-deg = 500: expected a number >= -180 and <= 180"),
+        (["--init-alt-m=-1e7"], "--init-alt-m = -1e+07: expected a number >= -1000 and <= 100000"),
+        (["--init-yaw-deg", "inf"], "--init-yaw-deg = inf: expected a finite number (deg)"),
+        (["--init-yaw-deg", "0", "--init-yaw-sigma-deg", "-1"],
+         "--init-yaw-sigma-deg = -1: expected a number >= 0 (deg)"),
+    ],
+)
+def test_bad_initial_conditions_are_refused_in_the_flags_units(
+    static_trial, tmp_path, capsys, flags, line
+):
+    """Latitude 100 deg navigated (NED has no such point), and a negative yaw sigma was
+    refused in radians, under an inner name (``sigma_yaw = -0.01745...``). The position's
+    ranges are a log spec's ``[site]``'s."""
+    out = tmp_path / "o"
+    assert main(["nav", str(static_trial / "imu.csv"), *flags, "--out", str(out)]) == 2
+    assert capsys.readouterr().err == f"insbench nav: error: {line}\n"
+    assert not out.exists()
+
+
 def test_a_failed_seed_of_a_pooled_mc_is_one_line_naming_it(tmp_path, monkeypatch, capsys):
     """A seed's failure crosses the process pool (it was a BrokenProcessPool traceback: the
     failures did not unpickle) and names the seed."""
