@@ -631,6 +631,38 @@ def test_nav_reads_a_foreign_csv_through_a_log_spec(static_trial, tmp_path):
     assert a["final_error_m"] == pytest.approx(b["final_error_m"], rel=1e-6, abs=1e-6)
 
 
+def test_the_readmes_log_spec_reads_a_log_as_it_describes(static_trial, tmp_path):
+    """The README's log-spec example, as it stands, on a log written as it says (ms, deg/s,
+    g, FLU axes, its column names): the bench log's own solution."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "README.md").read_text()
+    (spec,) = re.findall(r"^```toml\n(.*?)^```", text, flags=re.S | re.M)
+    tab = np.loadtxt(static_trial / "imu.csv", delimiter=",", skiprows=1)
+    flu = np.array([1.0, -1.0, -1.0])
+    foreign = np.column_stack(
+        [tab[:, 0] * 1000.0, np.rad2deg(tab[:, 1:4]) * flu, tab[:, 4:7] / 9.80665 * flu]
+    )
+    np.savetxt(tmp_path / "log.csv", foreign, delimiter=",", fmt="%.12g", comments="",
+               header="time_ms,wx,wy,wz,ax,ay,az")  # fmt: skip
+    # the spec says 100 Hz and the BMI088's model; this log is 20 Hz and the paper IMU's
+    spec = spec.replace("rate_hz = 100.0", "rate_hz = 20.0").replace('"bmi088"', '"paper"')
+    (tmp_path / "spec.toml").write_text(spec)
+    start = json.loads((static_trial / "imu.json").read_text())["initial_position"]
+    common = ["--init-yaw-deg", "0", "--init-alt-m", str(start["alt_m"]),
+              "--init-lat-deg", str(start["lat_deg"]), "--init-lon-deg", str(start["lon_deg"]),
+              "--imu-delay-s", "0"]  # fmt: skip
+    a, b = tmp_path / "a", tmp_path / "b"
+    log = [str(tmp_path / "log.csv"), "--log-spec", str(tmp_path / "spec.toml")]
+    assert main(["nav", *log, "--out", str(a), *common]) == 0
+    assert main(["nav", str(static_trial / "imu.csv"), "--out", str(b), *common]) == 0
+    na = np.loadtxt(a / "nav.csv", delimiter=",", skiprows=2)
+    nb = np.loadtxt(b / "nav.csv", delimiter=",", skiprows=2)
+    assert na.shape == nb.shape
+    assert np.allclose(na[:, 10:13], nb[:, 10:13], atol=1e-6)  # north, east, down, m
+
+
 def test_bad_log_spec_is_a_one_line_error(static_trial, tmp_path, capsys):
     (tmp_path / "spec.toml").write_text('sample_kind = "point"\nerror_model = "paper"\nbogus = 1\n')
     assert (
