@@ -303,12 +303,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _scenario(args: argparse.Namespace):  # noqa: ANN202
+def _scenario(args: argparse.Namespace, navigates: bool = False):  # noqa: ANN202
+    """Load ``--scenario`` with its ``--set``s; for a command that ``navigates``, check that."""
     from bench.scenario import load_scenario
 
     if args.seed < 0:
         raise UsageError(f"--seed = {args.seed}: expected a non-negative integer")
-    return load_scenario(args.scenario, args.sets)
+    scenario = load_scenario(args.scenario, args.sets)
+    if navigates:
+        scenario.check_navigation_windows()
+    return scenario
 
 
 def _cmd_drive(args: argparse.Namespace) -> int:
@@ -334,7 +338,7 @@ def _cmd_trial(args: argparse.Namespace) -> int:
     _sensor_set(args)
     if args.aids is not None:
         args.sets = [*args.sets, f"nav.aids={_toml_str(args.aids)}"]
-    scenario = _scenario(args)
+    scenario = _scenario(args, navigates=True)
     out = _out_dir(args, "metrics.json")
     result = trial.run_trial(scenario, args.seed, out, figures=not args.no_figures)
     m = result.metrics
@@ -464,7 +468,7 @@ def _cmd_mc(args: argparse.Namespace) -> int:
             f"--aids = {args.aids!r}: expected a comma-separated list of distinct aid sets"
         )
     _sensor_set(args)
-    scenario = _scenario(args)
+    scenario = _scenario(args, navigates=True)
     out = Path(args.out)
     seeds = list(range(args.seed, args.seed + args.seeds))
     check_writable(

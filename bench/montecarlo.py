@@ -336,6 +336,7 @@ def run_mc(
     ``replace``, which first deletes what that run left there (:func:`clear_run`). Seeds of
     the same configuration are reused where their code and libraries are unchanged too.
     """
+    scenario.check_navigation_windows()
     done: dict[int, dict[str, Any]] = {}
     todo = list(seeds)
     stamp = fingerprint(scenario)

@@ -339,6 +339,26 @@ class Scenario:
                 "sim.timestep_s", dt, f"a step that suits the {profile.name} profile ({exc})"
             ) from None
 
+    def check_navigation_windows(self) -> None:
+        """Refuse a static alignment or calibration window longer than the start's standstill.
+
+        Not on load: a drive alone (``insbench drive``, the tests' short drives) may start
+        sooner. A trial's would align and calibrate on the car driving off (standstill_s = 5
+        under the default 15 s windows: 1375 m of 2drms instead of tens).
+        """
+        from ins.pipeline import parse_options
+
+        nav = self.nav
+        opts = parse_options(nav.align, nav.calibrate, nav.aids, nav.vertical, "gyrocompass",
+                             prefilter=nav.prefilter, prefix="nav.")  # fmt: skip
+        for key, window in (("align", opts.align_s), ("calibrate", opts.calibrate_s)):
+            if self.drive.laps > 0 and window > self.drive.standstill_s:
+                raise ConfigError(
+                    f"nav.{key}", getattr(nav, key), f"a static window within the start's "
+                    f"standstill (drive.standstill_s = {self.drive.standstill_s:g} s): the car "
+                    "drives off after it",
+                )  # fmt: skip
+
 
 def scenario_names() -> list[str]:
     """Names of the shipped scenarios."""

@@ -221,6 +221,7 @@ def run_trial(
     """Drive, emit IMU samples, navigate and score one (scenario, seed)."""
     from bench import imu_log
 
+    scenario.check_navigation_windows()
     bench = run_bench(scenario, seed, progress)
     if progress is None:  # the command line's: the bar is done, the navigation may compile
         from bench.progress import compile_notice

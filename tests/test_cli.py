@@ -900,6 +900,30 @@ def test_a_bad_profile_or_rate_is_refused_on_load(flag, line, tmp_path, capsys):
     assert not (tmp_path / "mc").exists()
 
 
+def test_a_static_window_past_the_start_standstill_is_refused_where_it_navigates(
+    tmp_path, capsys
+):
+    """``drive.standstill_s = 5`` under the default 15 s windows aligned and calibrated on
+    the car driving off (1375 m of 2drms). A drive alone may start sooner."""
+    line = ("nav.align = 'static:15': expected a static window within the start's standstill "
+            "(drive.standstill_s = 5 s): the car drives off after it\n")  # fmt: skip
+    short = ["--set", "drive.standstill_s=5"]
+    for command in ("trial", "mc"):
+        out = tmp_path / command
+        assert main([command, *short, "--out", str(out)]) == 2
+        assert capsys.readouterr().err == f"insbench {command}: error: {line}"
+        assert not out.exists()
+    calibrate = ["--set", 'nav.align="static:5"', "--set", 'nav.calibrate="static:6"']
+    assert main(["trial", *short, *calibrate, "--out", str(tmp_path / "c")]) == 2
+    assert "nav.calibrate = 'static:6': expected a static window" in capsys.readouterr().err
+    assert main(["config", *short]) == 0
+    from bench.scenario import load_scenario
+
+    five = ["drive.standstill_s=5", 'nav.align="static:5"', 'nav.calibrate="static:5"']
+    load_scenario("triangle-3", five).check_navigation_windows()
+    load_scenario("static-60", ["drive.standstill_s=5"]).check_navigation_windows()  # no laps
+
+
 def test_the_failures_cross_a_process_boundary():
     import pickle
 
