@@ -433,34 +433,6 @@ def _delay_arg(text: str) -> list[float]:
         ) from None
 
 
-#: the AidConfig fields imu.json's "vehicle" block carries (besides the NHC lever arm),
-#: written by the trial and read back by ``insbench nav`` (with the filter's estimated scale
-#: factors, so that the log is re-navigated as the trial navigated it)
-VEHICLE_KEYS = (
-    "zupt_sigma_m_s", "zupt_interval_s", "zupt_settle_sigma_m_s", "zupt_settle_tau_s",
-    "detector_window_s", "zaru_interval_s", "rest_noise_window_s",
-    "nhc_sigma_m_s",
-    "nhc_sigma_per_speed", "nhc_sigma_per_rate", "nhc_interval_s", "nhc_stopped_sigma_m_s",
-    "nhc_slip_s",
-    "odo_slip_s", "estimate_scale_factors", "estimate_aid_params", "nhc_param_sigma",
-    "odo_param_sigma", "second_order", "odo_noise", "odo_roll_sigma", "odo_roll_tau_s",
-)  # fmt: skip
-
-
-def _vehicle_value(v: Any) -> Any:
-    """Return an AidConfig value from imu.json's "vehicle" block.
-
-    A number becomes a float and a list a tuple (of floats where numbers); anything else
-    (a name, or a value of the wrong kind) is kept, for AidConfig to take or to refuse by
-    its field's name.
-    """
-
-    def num(x: Any) -> Any:
-        return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else x
-
-    return tuple(num(x) for x in v) if isinstance(v, list) else num(v)
-
-
 def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:
     """Record in imu.json the samples' group delay, the IMU's surveyed start and the NHC arm."""
     import json
@@ -473,10 +445,9 @@ def _add_vehicle_meta(path: Path, cfg: Any, delay_s: Any, lla0: Any) -> None:
         "alt_m": float(lla0[2]),
         "note": "the IMU at the start mark (surveyed), the default initial position of nav",
     }
-    values = {k: getattr(cfg, k) for k in VEHICLE_KEYS}
-    meta["vehicle"] = {"nhc_lever_b_m": list(cfg.nhc_lever_b)} | {
-        k: list(v) if isinstance(v, tuple) else v for k, v in values.items()
-    }
+    from ins.aids import vehicle_block
+
+    meta["vehicle"] = vehicle_block(cfg)
     write_json(path, meta)
 
 
@@ -566,21 +537,11 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     if opts.align_given:
         raise ValueError("--align truth: not available for a log; use static:SECONDS")
     aux = _aux_from_files(Path(args.imu).parent, opts.aids)
-    from ins.aids import AidConfig, second_order_weights
+    from ins.aids import AidConfig, aid_config_from_vehicle, second_order_weights
 
     vehicle = log.meta.get("vehicle", {})
-    for k in vehicle:
-        if k not in VEHICLE_KEYS and k != "nhc_lever_b_m":
-            known = ", ".join(("nhc_lever_b_m", *VEHICLE_KEYS))
-            raise ValueError(f"{args.imu}: imu.json vehicle.{k}: unknown; expected one of {known}")
     if vehicle:
-        try:
-            aux["aid_config"] = AidConfig(
-                nhc_lever_b=_vehicle_value(vehicle.get("nhc_lever_b_m", [0.0, 0.0, 0.0])),
-                **{k: _vehicle_value(v) for k, v in vehicle.items() if k in VEHICLE_KEYS},
-            )
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{args.imu}: imu.json vehicle: {exc}") from None
+        aux["aid_config"] = aid_config_from_vehicle(vehicle, f"{args.imu}: imu.json vehicle")
     if getattr(args, "second_order", None) is not None:
         second_order_weights(args.second_order, "--second-order")
         aux["aid_config"] = dataclasses.replace(

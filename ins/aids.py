@@ -278,6 +278,54 @@ class AidConfig:
             )
 
 
+
+#: The :class:`AidConfig` fields that a log's ``vehicle`` block carries (``imu.json``; the
+#: NHC lever arm besides, as ``nhc_lever_b_m``). A trial writes them, so that its log is
+#: navigated again as the trial navigated it: by ``insbench nav``, or by
+#: :func:`aid_config_from_vehicle` in a script.
+VEHICLE_KEYS = (
+    "zupt_sigma_m_s", "zupt_interval_s", "zupt_settle_sigma_m_s", "zupt_settle_tau_s",
+    "detector_window_s", "zaru_interval_s", "rest_noise_window_s",
+    "nhc_sigma_m_s",
+    "nhc_sigma_per_speed", "nhc_sigma_per_rate", "nhc_interval_s", "nhc_stopped_sigma_m_s",
+    "nhc_slip_s",
+    "odo_slip_s", "estimate_scale_factors", "estimate_aid_params", "nhc_param_sigma",
+    "odo_param_sigma", "second_order", "odo_noise", "odo_roll_sigma", "odo_roll_tau_s",
+)  # fmt: skip
+
+
+def vehicle_block(config: AidConfig) -> dict[str, Any]:
+    """Return the ``vehicle`` block of a log's metadata for ``config`` (JSON types)."""
+    values = {k: getattr(config, k) for k in VEHICLE_KEYS}
+    return {"nhc_lever_b_m": list(config.nhc_lever_b)} | {
+        k: list(v) if isinstance(v, tuple) else v for k, v in values.items()
+    }
+
+
+def aid_config_from_vehicle(vehicle: dict[str, Any], source: str = "vehicle") -> AidConfig:
+    """Return the :class:`AidConfig` of a log's ``vehicle`` block (``{}``: the defaults).
+
+    An unknown key or a bad value is a ``ValueError`` that names ``source`` and the key.
+    """
+
+    def value(v: Any) -> Any:  # numbers as floats, lists as tuples: AidConfig's types
+        def num(x: Any) -> Any:
+            return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else x
+
+        return tuple(num(x) for x in v) if isinstance(v, list) else num(v)
+
+    for k in vehicle:
+        if k not in VEHICLE_KEYS and k != "nhc_lever_b_m":
+            known = ", ".join(("nhc_lever_b_m", *VEHICLE_KEYS))
+            raise ValueError(f"{source}.{k}: unknown; expected one of {known}")
+    try:
+        return AidConfig(
+            nhc_lever_b=value(vehicle.get("nhc_lever_b_m", [0.0, 0.0, 0.0])),
+            **{k: value(v) for k, v in vehicle.items() if k in VEHICLE_KEYS},
+        )
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{source}: {exc}") from None
+
 @dataclass(frozen=True)
 class OdometerData:
     """Forward speeds ``speed`` (m,) m/s stamped ``t`` (m,); ``sigma`` m/s (scalar or (m,))."""

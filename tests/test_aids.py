@@ -1885,3 +1885,20 @@ def test_latest_within_holds_each_event_for_its_hold_and_no_longer():
     assert fresh.tolist() == [False, False, True, True, False, True, True, False, False, False]
     _, at_once = aids.latest_within(t, [2.0 + 1e-12], hold=0.0, tol=1e-9)
     assert at_once.tolist() == [t_ == 2.0 for t_ in t]  # within tol after a time: at it
+
+
+def test_a_vehicle_block_round_trips_through_json():
+    """``imu.json``'s vehicle block: what a trial writes is the AidConfig read back."""
+    import json
+
+    from ins.aids import AidConfig, aid_config_from_vehicle, vehicle_block
+
+    cfg = AidConfig(nhc_lever_b=(-1.2, 0.1, 0.4), zupt_sigma_m_s=2e-4, nhc_sigma_m_s=(0.01, 0.02),
+                    second_order="arc", odo_noise="white", estimate_aid_params="nhc_x")  # fmt: skip
+    back = aid_config_from_vehicle(json.loads(json.dumps(vehicle_block(cfg))))
+    assert back == cfg
+    assert aid_config_from_vehicle({}) == AidConfig()
+    with pytest.raises(ValueError, match=r"^log: vehicle\.bogus: unknown; expected one of "):
+        aid_config_from_vehicle({"bogus": 1}, "log: vehicle")
+    with pytest.raises(ValueError, match=r"^vehicle: zupt_sigma_m_s = -1\.0"):
+        aid_config_from_vehicle({"zupt_sigma_m_s": -1})

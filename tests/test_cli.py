@@ -663,6 +663,24 @@ def test_the_readmes_log_spec_reads_a_log_as_it_describes(static_trial, tmp_path
     assert np.allclose(na[:, 10:13], nb[:, 10:13], atol=1e-6)  # north, east, down, m
 
 
+def test_the_readmes_python_example_is_insbench_nav(static_trial, tmp_path, capsys):
+    """The README's script, run on a trial's folder, prints what ``insbench nav`` with the
+    options it names prints (the vehicle block, the delays and the start mark included)."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "README.md").read_text()
+    (code,) = re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)
+    assert code.count('"runs/t1/') == 2
+    exec(compile(code.replace('"runs/t1/', f'"{static_trial}/'), "README.md", "exec"), {})
+    script = capsys.readouterr().out.strip()
+    args = ["nav", str(static_trial / "imu.npz"), "--aids", "zupt+nhc", "--init-yaw-deg", "0",
+            "--truth", str(static_trial / "truth.csv"), "--out", str(tmp_path / "n")]  # fmt: skip
+    assert main(args) == 0
+    m = json.loads((tmp_path / "n" / "metrics.json").read_text())
+    assert script == f"2drms {m['twodrms_m']:.3f} m, final {m['final_error_m']:.3f} m"
+
+
 def test_bad_log_spec_is_a_one_line_error(static_trial, tmp_path, capsys):
     (tmp_path / "spec.toml").write_text('sample_kind = "point"\nerror_model = "paper"\nbogus = 1\n')
     assert (
