@@ -189,7 +189,7 @@ def _prefiltered(
 
 def parse_options(
     align: str,
-    calibrate_: str,
+    calibrate: str,
     aids: str,
     vertical: str,
     yaw: str,
@@ -212,7 +212,7 @@ def parse_options(
     align_s = 0.0 if given else _window_spec(align, f"{p}align", "truth")
     if not given and align_s == 0.0:
         raise ValueError(f"{p}align = {align!r}: expected static:SECONDS, or truth")
-    cal_s = _window_spec(calibrate_, f"{p}calibrate")
+    cal_s = _window_spec(calibrate, f"{p}calibrate")
     if prefilter and cal_s == 0.0:
         raise ValueError(
             f"{p}prefilter = True: expected a calibration window ({p}calibrate = static:SECONDS)"
