@@ -278,7 +278,6 @@ class AidConfig:
             )
 
 
-
 #: The :class:`AidConfig` fields that a log's ``vehicle`` block carries (``imu.json``; the
 #: NHC lever arm besides, as ``nhc_lever_b_m``). A trial writes them, so that its log is
 #: navigated again as the trial navigated it: by ``insbench nav``, or by
