@@ -25,7 +25,7 @@ from __future__ import annotations
 import csv
 import math
 import numbers
-import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -40,6 +40,7 @@ from ins.attitude import euler_from_quat
 from ins.consider import GNSS_ERR
 from ins.detect import StandstillDetector, runs
 from ins.imu_model import ImuErrorModel
+from ins.io import read_table
 from ins.measurements import TYPE_COMPONENTS, TYPE_NAMES, TYPE_UNITS, Schedule
 from ins.strapdown import KINDS, NavSolution
 
@@ -1247,7 +1248,9 @@ def write_odometer_csv(path, data: OdometerData) -> None:
 
 def read_odometer_csv(path) -> OdometerData:
     """Read :func:`write_odometer_csv` output."""
-    first, lever, a = _read_rows(path, 3)
+    first, lever, a = _read_rows(
+        path, ("t_s", "speed_m_s", "sigma_m_s"), positive=("sigma_m_s",)
+    )
     return OdometerData(
         a[:, 0], a[:, 1], a[:, 2], lever, scale_sigma=_header_number(first, "scale_sigma", path),
         tick_sigma_m=_header_number(first, "tick_sigma_m", path),
@@ -1275,7 +1278,10 @@ def write_gnss_csv(path, data: GnssData) -> None:
 
 def read_gnss_csv(path) -> GnssData:
     """Read :func:`write_gnss_csv` output (no correlated error named: independent fixes)."""
-    first, lever, a = _read_rows(path, 7)
+    first, lever, a = _read_rows(
+        path, ("t_s", "lat_deg", "lon_deg", "alt_m", "sigma_n_m", "sigma_e_m", "sigma_d_m"),
+        positive=("sigma_n_m", "sigma_e_m", "sigma_d_m"),
+    )
     lla = np.column_stack([np.radians(a[:, 1]), np.radians(a[:, 2]), a[:, 3]])
     corr: tuple[float, float, float] = (0.0, 0.0, 0.0)
     if _header_value(first, "corr_sigma_ned_m") is not None:
@@ -1304,9 +1310,7 @@ def write_mark_csv(path, data: MarkData) -> None:
 
 def read_mark_csv(path) -> MarkData:
     """Read :func:`write_mark_csv` output (no rows: a run that never passed the mark)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # loadtxt on a file without rows
-        first, lever, a = _read_rows(path, 1)
+    first, lever, a = _read_rows(path, ("t_s",), allow_empty=True)
     lat, lon, alt = _header_triple(first, "lla_deg_deg_m", path)
     sigma = _header_triple(first, "sigma_ned_m", path)
     if min(sigma) <= 0:
@@ -1323,17 +1327,28 @@ def _write_rows(path, comment: str, header: list[str], a: Array, fmt=None) -> No
     atomic_write(path, write)
 
 
-def _read_rows(path, ncol: int) -> tuple[str, tuple[float, float, float], Array]:
-    """Return an aiding log's first line, the lever arm it names and its rows (k, ``ncol``)."""
+def _read_rows(
+    path, names: Sequence[str], allow_empty: bool = False, positive: Sequence[str] = ()
+) -> tuple[str, tuple[float, float, float], Array]:
+    """Return an aiding log's first line, the lever arm it names and its columns ``names``.
+
+    The rows (k, len(names)) by :func:`ins.io.read_table`: a bad value is named by its
+    column and line, as in the IMU log; so is one of a ``positive`` column (a sigma) <= 0.
+    """
     with open(path, encoding="utf-8") as fh:
         first = fh.readline()
     if not first.startswith("# lever_b_m = "):
         raise ValueError(f"{path}: expected a first line '# lever_b_m = [x, y, z]'")
     lever = _header_triple(first, "lever_b_m", path)
-    a = np.loadtxt(path, delimiter=",", skiprows=2, ndmin=2)
-    if a.shape[1] != ncol:
-        raise ValueError(f"{path}: {a.shape[1]} columns, expected {ncol}")
-    return first, lever, a
+    tab, lines, _ = read_table(path, names, allow_empty=allow_empty)
+    for n in positive:
+        bad = np.flatnonzero(tab[n] <= 0.0)
+        if bad.size:
+            raise ValueError(
+                f"{path}: column {n} is {tab[n][bad[0]]:g} at line {lines[bad[0]]}: "
+                "expected a sigma > 0"
+            )
+    return first, lever, np.column_stack([tab[n] for n in names]).reshape(-1, len(names))
 
 
 def _header_value(first: str, name: str) -> str | None:

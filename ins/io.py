@@ -315,16 +315,23 @@ def gap_summary(t: ArrayLike, filled: ArrayLike | None) -> dict[str, Any]:
     return {"samples": int(f.sum()), "gaps": int(a.size), "longest_s": float(span.max() - dt)}
 
 
-def _read_table(
-    path: Path, names: list[str], delimiter: str, alias: Sequence[str] = ()
+def read_table(
+    path: str | Path,
+    names: Sequence[str],
+    delimiter: str = ",",
+    alias: Sequence[str] = (),
+    allow_empty: bool = False,
 ) -> tuple[dict[str, Array], Array, list[str]]:
     """Columns ``names`` of a headed CSV as float arrays, each row's file line, the notes.
 
     The notes are the ``#`` lines before the header, stripped. ``alias``: the same columns
     under other names, read (under ``names``' keys) where the header lacks one of ``names``
     and has them all. Blank lines and ``#`` lines before the header are skipped, and blank
-    lines after it; errors name the file's column and line (the first line is line 1).
+    lines after it; errors name the file's column and line (the first line is line 1). A
+    file without data rows is refused unless ``allow_empty``. The IMU and trajectory CSVs,
+    and the aids' logs (``ins.aids``), are read by it.
     """
+    path = Path(path)
     try:
         with path.open(newline="", encoding="utf-8") as fh:
             rows = list(csv.reader(fh, delimiter=delimiter))
@@ -347,7 +354,7 @@ def _read_table(
         cols = list(alias)
     body_rows = enumerate(rows[first + 1 :])
     numbered = [(first + i + 2, r) for i, r in body_rows if r and any(c.strip() for c in r)]
-    if not numbered:
+    if not numbered and not allow_empty:
         raise LogError(f"{path}: no data rows")
     lines = np.array([ln for ln, _ in numbered])
     body = [r for _, r in numbered]
@@ -402,7 +409,7 @@ def read_csv_log(
     if kind not in KINDS:
         raise LogError(f"{path}: sample kind {kind!r}: expected one of {', '.join(KINDS)}")
     names = [columns.t, *columns.gyro, *columns.accel]
-    tab, lines, _ = _read_table(path, names, columns.delimiter)
+    tab, lines, _ = read_table(path, names, columns.delimiter)
     t = tab[columns.t] * TIME_UNITS[columns.time_unit]
     rate = validate_time(t, str(path), rate_hz, rate_tol, lines, max_gap_s=max_gap_s)
     gs = GYRO_UNITS[columns.gyro_unit] * np.asarray(columns.gyro_sign, dtype=float)
@@ -672,7 +679,7 @@ def read_trajectory_csv(path: str | Path, *, truth: bool = False) -> Trajectory:
     would read 0 m.
     """
     path = Path(path)
-    tab, lines, notes = _read_table(
+    tab, lines, notes = read_table(
         path, list(TRAJECTORY_COLUMNS), ",", alias=LEGACY_TRAJECTORY_COLUMNS
     )
     if truth and notes[:1] == [NAV_CSV_MARK]:

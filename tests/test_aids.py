@@ -1147,6 +1147,39 @@ def test_aiding_logs_round_trip(tmp_path):
         aids.read_mark_csv(tmp_path / "bad.csv")
 
 
+@pytest.mark.parametrize(
+    "row, message",
+    [
+        ("0.10,abc,0.01", r"odometer.csv: column speed_m_s has 'abc' at line 4: expected a number"),
+        ("0.10,nan,0.01", r"odometer.csv: column speed_m_s is not finite \(nan\) at line 4"),
+        ("0.10,1.0,-0.01", r"column sigma_m_s is -0.01 at line 4: expected a sigma > 0"),
+        ("0.10,1.0,0", r"odometer.csv: column sigma_m_s is 0 at line 4: expected a sigma > 0"),
+        ("0.10,1.0", r"odometer.csv: line 4 has 2 fields, the header 3"),
+    ],
+)
+def test_a_bad_row_of_an_aiding_log_is_named_by_its_column_and_line(tmp_path, row, message):
+    """The aids' logs are read as the IMU log is (``ins.io.read_table``); np.loadtxt took
+    a NaN speed into the filter and said ``row 2, column 1`` of the rest."""
+    path = tmp_path / "odometer.csv"
+    path.write_text(f"# lever_b_m = [-1, 0, 0.2]\nt_s,speed_m_s,sigma_m_s\n0.05,1.0,0.01\n{row}\n")
+    with pytest.raises(ValueError, match=message):
+        aids.read_odometer_csv(path)
+
+
+def test_an_aiding_log_is_read_by_its_column_names(tmp_path):
+    path = tmp_path / "gnss.csv"
+    path.write_text("# lever_b_m = [0, 0, -0.9]\n"
+                    "sigma_d_m,t_s,lon_deg,lat_deg,alt_m,sigma_e_m,sigma_n_m,note\n"
+                    "2,1.0,139,35,50,1.5,1,7\n")  # fmt: skip
+    fx = aids.read_gnss_csv(path)
+    assert fx.t.tolist() == [1.0] and np.allclose(fx.sigma, [[1.0, 1.5, 2.0]])
+    assert np.allclose(fx.lla, [[np.radians(35.0), np.radians(139.0), 50.0]])
+    path.write_text("# lever_b_m = [0, 0, -0.9]\nt_s,lat_deg,lon_deg,alt_m,sigma_n_m,sigma_e_m,"
+                    "sigma_d_m\n1,35,139,50,1,-1,2\n")  # fmt: skip
+    with pytest.raises(ValueError, match=r"column sigma_e_m is -1 at line 3: expected a sigma > 0"):
+        aids.read_gnss_csv(path)
+
+
 def test_a_gnss_log_names_its_correlated_error_and_the_schedule_takes_it(tmp_path):
     rows = "t_s,lat_deg,lon_deg,alt_m,sigma_n_m,sigma_e_m,sigma_d_m\n1.0,35,139,50,1,1,2\n"
     path = tmp_path / "gnss.csv"
