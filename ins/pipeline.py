@@ -283,6 +283,54 @@ def advance_channels(
     return data[:, :3], data[:, 3:]
 
 
+def check_inputs(
+    t: ArrayLike, gyro: ArrayLike, accel: ArrayLike, kind: str, rate_hz: float,
+    init: InitialConditions,
+) -> tuple[Array, Array, Array]:
+    """Check :func:`navigate`'s inputs and return ``t``, ``gyro``, ``accel`` as float arrays.
+
+    A log read by :mod:`ins.io` passes; a script's own arrays get the error that the reader
+    would give, not a numpy one or a divergence later: shapes, finite samples, stamps that
+    increase, ``rate_hz`` against the median interval (10 %), and the initial position in
+    radians (a latitude of 37.28 is degrees).
+    """  # fmt: skip
+    t = np.asarray(t, dtype=float)
+    gyro, accel = np.asarray(gyro, dtype=float), np.asarray(accel, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise ValueError(f"t has shape {t.shape}: expected (n,), n >= 2")
+    for name, a in (("gyro", gyro), ("accel", accel)):
+        if a.shape != (t.size, 3):
+            raise ValueError(f"{name} has shape {a.shape}: expected ({t.size}, 3), as t")
+        bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f"{name} is not finite at sample {i} (t = {t[i]:.9g} s): {a[i]}")
+    if kind not in strapdown.KINDS:
+        raise ValueError(f"kind = {kind!r}: expected one of {', '.join(strapdown.KINDS)}")
+    d = np.diff(t)
+    bad = np.flatnonzero(~(d > 0))
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise ValueError(
+            f"t does not increase at sample {i}: {t[i]:.9g} s after {t[i - 1]:.9g} s"
+        )
+    step = float(np.median(d))
+    if not (np.isfinite(rate_hz) and rate_hz > 0 and abs(step * rate_hz - 1.0) <= 0.1):
+        raise ValueError(
+            f"rate_hz = {rate_hz!r}: expected the log's rate, {1.0 / step:.6g} Hz from its "
+            "median interval (within 10 %)"
+        )
+    for name, v, lim in (("lat", init.lat, np.pi / 2), ("lon", init.lon, 2 * np.pi)):
+        if not (np.isfinite(v) and abs(v) < lim):
+            raise ValueError(
+                f"init.{name} = {v!r}: expected radians, |{name}| < {lim:.6g} "
+                "(degrees? np.radians)"
+            )
+    if not (np.isfinite(init.alt) and -1.0e4 <= init.alt <= 1.0e5):
+        raise ValueError(f"init.alt = {init.alt!r}: expected a height in [-10000, 100000] m")
+    return t, gyro, accel
+
+
 def navigate(
     t: Array,
     gyro: Array,
@@ -306,7 +354,7 @@ def navigate(
     the standstill detector and the rest noise leave them out, and the pre-filter predicts
     through them.
     """
-    t = np.asarray(t, dtype=float)
+    t, gyro, accel = check_inputs(t, gyro, accel, kind, rate_hz, init)
     fill = None if filled is None else np.asarray(filled, bool).reshape(t.size)
     measured = np.ones(t.size, bool) if fill is None else ~fill  # the samples that are data
     delays = channel_delays(options.imu_delay_s)

@@ -500,3 +500,36 @@ def test_the_filter_may_be_told_another_imu_than_it_gets():
     expected = "nav.error_model = 'bogus': expected '' \\(the sensor's own\\), one of bmi088"
     with pytest.raises(ConfigError, match=expected):
         load_scenario("static-60", ["nav.error_model=bogus"])
+
+
+def test_navigate_refuses_a_scripts_bad_arrays_by_name():
+    """What a script may pass that no reader of ins.io would: each refused before the run,
+    naming the array and the sample, not as a numpy error or a divergence at 25 s."""
+    from ins.pipeline import InitialConditions, check_inputs
+
+    n = 400
+    t = 0.05 * np.arange(1, n + 1)
+    gyro, accel = np.zeros((n, 3)), np.tile([0.0, 0.0, -9.8], (n, 1))
+    init = InitialConditions(lat=np.radians(37.28), lon=np.radians(127.04), alt=50.0)
+    ok = check_inputs(t, gyro, accel, "point", 20.0, init)
+    assert all(isinstance(a, np.ndarray) and a.dtype == float for a in ok)
+    bad_gyro = gyro.copy()
+    bad_gyro[250, 2] = np.inf
+    backwards = t.copy()
+    backwards[7] = backwards[6]
+    base = {"t": t, "gyro": gyro, "accel": accel, "kind": "point", "rate_hz": 20.0, "init": init}
+    cases = [
+        ({"gyro": gyro[:, :2]}, r"gyro has shape \(400, 2\): expected \(400, 3\)"),
+        ({"accel": accel[:-1]}, r"accel has shape \(399, 3\): expected \(400, 3\)"),
+        ({"gyro": bad_gyro}, r"gyro is not finite at sample 250 \(t = 12\.55 s\)"),
+        ({"kind": "ticks"}, r"kind = 'ticks': expected one of"),
+        ({"t": backwards}, r"t does not increase at sample 7"),
+        ({"rate_hz": 100.0}, r"rate_hz = 100\.0: expected the log's rate, 20 Hz"),
+        ({"init": InitialConditions(lat=37.28, lon=2.2, alt=50.0)},
+         r"init\.lat = 37\.28: expected radians"),
+        ({"init": InitialConditions(lat=0.65, lon=127.0, alt=50.0)},
+         r"init\.lon = 127\.0: expected radians"),
+    ]  # fmt: skip
+    for change, message in cases:
+        with pytest.raises(ValueError, match=message):
+            check_inputs(**{**base, **change})
