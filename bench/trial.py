@@ -634,17 +634,21 @@ def read_log_spec(
     if "sample_kind" not in spec:
         raise ConfigError("sample_kind", None, "interval_mean or point")
     cols = dict(spec.get("columns", {}))
+    fields = [f.name for f in dataclasses.fields(ins_io.ColumnMap)]
+    for k in cols:
+        if k not in fields:
+            raise ConfigError(f"columns.{k}", cols[k], f"a key of [columns]: {', '.join(fields)}")
     for k in ("gyro", "accel", "gyro_sign", "accel_sign"):
         if k in cols:
             cols[k] = tuple(cols[k])
-    try:
-        columns = ins_io.ColumnMap(**cols)
-    except TypeError as exc:
-        raise ConfigError("columns", cols, f"ins.io.ColumnMap fields ({exc})") from None
+    columns = ins_io.ColumnMap(**cols)
     em_spec = spec.get("error_model")
     if isinstance(em_spec, str):
-        from bench.sensors.profile import load_profile
+        from bench.sensors.profile import load_profile, profile_names, profile_path
 
+        if profile_path(em_spec) is None:
+            raise ConfigError("error_model", em_spec, "one of " + ", ".join(profile_names())
+                              + ", a profile's TOML path or an [error_model] table")  # fmt: skip
         em = load_profile(em_spec).error_model()
     elif isinstance(em_spec, dict):
         em = ImuErrorModel.from_dict(em_spec)

@@ -699,6 +699,28 @@ def test_bad_log_spec_is_a_one_line_error(static_trial, tmp_path, capsys):
     assert "bogus" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    "spec, line",
+    [
+        ('error_model = "nosuch"\n',
+         "error_model = 'nosuch': expected one of bmi088, hg4930, ideal, paper, paper-matched, "
+         "a profile's TOML path or an [error_model] table"),
+        ('error_model = "paper"\n[columns]\nt = "t_s"\ncolour = 3\n',
+         "columns.colour = 3: expected a key of [columns]: t, gyro, accel, time_unit, gyro_unit, "
+         "accel_unit, gyro_sign, accel_sign, delimiter"),
+    ],
+)
+def test_a_log_spec_names_its_own_bad_key(tmp_path, capsys, spec, line):
+    """Its error model was refused as ``sensor.profile`` (a scenario's key), and an unknown
+    [columns] key as the whole table and a Python TypeError."""
+    (tmp_path / "log.csv").write_text("t_s,gx,gy,gz,ax,ay,az\n0.05,0,0,0,0,0,-9.8\n")
+    (tmp_path / "spec.toml").write_text('sample_kind = "point"\n' + spec)
+    out = tmp_path / "o"
+    log = [str(tmp_path / "log.csv"), "--log-spec", str(tmp_path / "spec.toml")]
+    assert main(["nav", *log, "--out", str(out)]) == 2
+    assert capsys.readouterr().err == f"insbench nav: error: {line}\n"
+
+
 #: static-60 cut to 25 s at rest (15 s + 10 s): these tests are about the folder, not the drift
 SHORT = ["--set", "drive.final_standstill_s=10"]
 
