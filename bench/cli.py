@@ -26,6 +26,12 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
+    """One-line errors; no abbreviated flags (``report --seed 5`` was ``--seeds 5``)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> None:  # type: ignore[override]
         """Argparse errors as one line and exit 2."""
         sys.stderr.write(f"{self.prog}: error: {message}\n")

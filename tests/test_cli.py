@@ -323,6 +323,11 @@ def test_bad_input_gets_one_line_and_exit_2(args, needle, capsys):
         (["perf", "--no-such"], "insbench perf: error: unrecognized arguments: --no-such"),
         (["scenarios", "static-60"],
          "insbench scenarios: error: unrecognized arguments: static-60"),
+        (["report", "--seed", "5"],  # an abbreviation of --seeds that argparse took as it
+         "insbench report: error: unrecognized arguments: --seed 5"),
+        (["trial", "--scen", "static-60"],
+         "insbench trial: error: unrecognized arguments: --scen static-60 "
+         "(a scenario is given as --scenario static-60)"),
     ],
 )
 def test_a_stray_argument_is_its_commands_error(args, line, capsys):
