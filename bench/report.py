@@ -153,7 +153,9 @@ def paired_cell(p: dict[str, Any] | None) -> str:
     """``bench.montecarlo.paired_differences`` entry as ``-0.28 +- 0.22 (33/60)``; ``-`` if none."""
     if not p or not p.get("n"):
         return "-"
-    return f"{p['mean']:+.3f} +- {_fmt(p['se'])} ({p['smaller']}/{p['n']})"
+    se = p.get("se")  # none from one seed (nan before JSON: "+- nan")
+    spread = f" +- {se:.3f}" if se is not None and se == se else ""
+    return f"{p['mean']:+.3f}{spread} ({p['smaller']}/{p['n']})"
 
 
 #: columns of :func:`aid_table`: header and the key of ``bench.montecarlo.summarise``

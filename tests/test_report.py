@@ -44,3 +44,14 @@ def test_perf_quick_writes_the_benchmarks(tmp_path, capsys):
     for key in ("drive", "trial", "strapdown", "filter"):
         assert key in d
     assert d["filter"]["propagate_samples_per_s"] > 0
+
+
+def test_a_paired_difference_of_one_seed_has_no_spread():
+    """One seed has no standard error: the cell printed ``+- nan``."""
+    from bench.report import paired_cell
+
+    cell = paired_cell({"mean": -0.28, "se": 0.22, "smaller": 33, "n": 60})
+    assert cell == "-0.280 +- 0.220 (33/60)"
+    for se in (float("nan"), None):  # before and after JSON (NaN is written as null)
+        assert paired_cell({"mean": -4.963, "se": se, "smaller": 1, "n": 1}) == "-4.963 (1/1)"
+    assert paired_cell(None) == "-" and paired_cell({"n": 0}) == "-"
