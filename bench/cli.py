@@ -427,6 +427,8 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 
     if args.allan_s <= 0:
         raise UsageError(f"--allan-s = {args.allan_s}: expected a number > 0")
+    if args.seed < 0:  # here, before make_figures makes the folder
+        raise UsageError(f"--seed = {args.seed}: expected a non-negative integer")
     out = _out_dir(args, "track.png")
     bar = Progress("figures")
     for name, path in figures.make_figures(out, args.seed, args.allan_s, bar).items():

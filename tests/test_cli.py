@@ -283,6 +283,7 @@ def test_a_cold_numba_cache_is_announced_on_a_terminal_only(tmp_path, monkeypatc
         (["drive", "--set", "drive.cruise_speed_mps=-4"], "drive.cruise_speed_mps"),
         (["trial", "--sensor", "no-such-profile"], "profile"),
         (["drive", "--seed", "-1"], "seed"),
+        (["figures", "--seed", "-1"], "--seed = -1: expected a non-negative integer"),
         (["drive", "--set", "nonsense"], "--set"),
         (["report", "--ordering-seeds", "-3"], "--ordering-seeds"),
         (["report", "--seeds", "0"], "--seeds"),
