@@ -277,12 +277,19 @@ class NavConfig:
                 raise ConfigError("nav.error_model", self.error_model,
                                   "'' (the sensor's own), one of "
                                   f"{', '.join(profile_names())} or a TOML path")  # fmt: skip
+        # the windows and the pre-filter, by the navigation's own checks, here so that a bad
+        # one stops before the drive
+        self.options()
+
+    def options(self) -> Any:
+        """Return the navigation's options (``ins.pipeline.NavOptions``) of these keys.
+
+        The yaw source is taken as gyrocompassing: it does not change what they accept.
+        """
         from ins.pipeline import parse_options
 
-        # the windows and the pre-filter, by the navigation's own checks, here so that a bad
-        # one stops before the drive (the yaw source does not change what they accept)
-        parse_options(self.align, self.calibrate, self.aids, self.vertical, "gyrocompass",
-                      prefilter=self.prefilter, prefix="nav.")  # fmt: skip
+        return parse_options(self.align, self.calibrate, self.aids, self.vertical, "gyrocompass",
+                             prefilter=self.prefilter, prefix="nav.")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -346,15 +353,11 @@ class Scenario:
         sooner. A trial's would align and calibrate on the car driving off (standstill_s = 5
         under the default 15 s windows: 1375 m of 2drms instead of tens).
         """
-        from ins.pipeline import parse_options
-
-        nav = self.nav
-        opts = parse_options(nav.align, nav.calibrate, nav.aids, nav.vertical, "gyrocompass",
-                             prefilter=nav.prefilter, prefix="nav.")  # fmt: skip
+        opts = self.nav.options()
         for key, window in (("align", opts.align_s), ("calibrate", opts.calibrate_s)):
             if self.drive.laps > 0 and window > self.drive.standstill_s:
                 raise ConfigError(
-                    f"nav.{key}", getattr(nav, key), f"a static window within the start's "
+                    f"nav.{key}", getattr(self.nav, key), f"a static window within the start's "
                     f"standstill (drive.standstill_s = {self.drive.standstill_s:g} s): the car "
                     "drives off after it",
                 )  # fmt: skip
