@@ -307,14 +307,10 @@ def check_inputs(
             raise ValueError(f"{name} is not finite at sample {i} (t = {t[i]:.9g} s): {a[i]}")
     if kind not in strapdown.KINDS:
         raise ValueError(f"kind = {kind!r}: expected one of {', '.join(strapdown.KINDS)}")
-    d = np.diff(t)
-    bad = np.flatnonzero(~(d > 0))
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise ValueError(
-            f"t does not increase at sample {i}: {t[i]:.9g} s after {t[i - 1]:.9g} s"
-        )
-    step = float(np.median(d))
+    from ins.io import validate_time
+
+    validate_time(t, "t", uniform=False)  # finite, strictly increasing, as a reader checks
+    step = float(np.median(np.diff(t)))
     if not (np.isfinite(rate_hz) and rate_hz > 0 and abs(step * rate_hz - 1.0) <= 0.1):
         raise ValueError(
             f"rate_hz = {rate_hz!r}: expected the log's rate, {1.0 / step:.6g} Hz from its "

@@ -523,7 +523,7 @@ def test_navigate_refuses_a_scripts_bad_arrays_by_name():
         ({"accel": accel[:-1]}, r"accel has shape \(399, 3\): expected \(400, 3\)"),
         ({"gyro": bad_gyro}, r"gyro is not finite at sample 250 \(t = 12\.55 s\)"),
         ({"kind": "ticks"}, r"kind = 'ticks': expected one of"),
-        ({"t": backwards}, r"t does not increase at sample 7"),
+        ({"t": backwards}, r"t: duplicate time stamp t = 0\.35 s at sample 6 and sample 7"),
         ({"rate_hz": 100.0}, r"rate_hz = 100\.0: expected the log's rate, 20 Hz"),
         ({"init": InitialConditions(lat=37.28, lon=2.2, alt=50.0)},
          r"init\.lat = 37\.28: expected radians"),
