@@ -42,6 +42,13 @@ class ConfigError(ValueError):
         return type(self), (self.key, self.value, self.expected)
 
 
+
+def steps_per_sample(rate_hz: float, dt: float) -> int:
+    """Physics steps of ``dt`` (s) per sample at ``rate_hz`` (> 0); 0 where no whole number."""
+    ratio = 1.0 / (rate_hz * dt)
+    k = round(ratio)
+    return k if k >= 1 and abs(ratio - k) <= 1e-6 * ratio else 0
+
 def param(
     default: Any,
     doc: str,

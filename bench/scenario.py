@@ -11,7 +11,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from bench.config import ConfigError, apply_overrides, from_dict, load_toml, param
+from bench.config import (
+    ConfigError,
+    apply_overrides,
+    from_dict,
+    load_toml,
+    param,
+    steps_per_sample,
+)
 from bench.gnss import GnssConfig
 from bench.odometer import OdometerConfig
 
@@ -318,8 +325,7 @@ class Scenario:
         from bench.sensors.profile import load_profile
 
         dt = self.sim.timestep_s
-        ratio = 1.0 / (self.sim.truth_rate_hz * dt)
-        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+        if not steps_per_sample(self.sim.truth_rate_hz, dt):
             raise ConfigError(
                 "sim.truth_rate_hz", self.sim.truth_rate_hz,
                 f"an integer divisor of the physics rate {1.0 / dt:g} Hz (sim.timestep_s = {dt:g})",

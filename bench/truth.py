@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bench import frames
+from bench.config import steps_per_sample
 from bench.driver import CORNER_STOP, PHASES, STANDSTILL
 from ins import attitude, earth
 from ins.atomic import atomic_write
@@ -131,8 +132,8 @@ def decimate(truth: Truth, rate_hz: float) -> Truth:
     """Every k-th sample, ``k = round(1 / (rate_hz * dt))``, t = 0 included."""
     if not rate_hz > 0.0:
         raise ValueError(f"rate_hz = {rate_hz!r}: expected a number > 0")
-    k = int(round(1.0 / (rate_hz * truth.dt)))
-    if k < 1 or abs(k * truth.dt * rate_hz - 1.0) > 1e-6:
+    k = steps_per_sample(rate_hz, truth.dt)
+    if not k:
         raise ValueError(
             f"rate_hz = {rate_hz:g}: expected a divisor of the physics rate {1.0 / truth.dt:g} Hz"
         )

@@ -111,3 +111,13 @@ def test_truth_csv_columns_units_and_precision(synthetic, tmp_path):
     write_truth_csv(path, decimate(tr, 50.0))
     assert [p.name for p in path.parent.iterdir()] == ["truth.csv"]
     assert len(path.read_text().splitlines()) == len(decimate(tr, 50.0)) + 1
+
+
+def test_steps_per_sample_is_the_whole_number_of_physics_steps_or_zero():
+    """One rule for the truth's, the sensor's and the scenario's rates."""
+    from bench.config import steps_per_sample
+
+    assert steps_per_sample(20.0, 0.002) == 25 and steps_per_sample(500.0, 0.002) == 1
+    assert steps_per_sample(20.0, 0.01) == 5
+    for rate, dt in ((7.0, 0.002), (20.0, 0.003), (1000.0, 0.002), (30.0, 0.002)):
+        assert steps_per_sample(rate, dt) == 0

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bench.config import ConfigError, from_dict, load_toml, param
+from bench.config import ConfigError, from_dict, load_toml, param, steps_per_sample
 from bench.sensors import stages
 from bench.sensors.specs import GM_ALLAN_PEAK, AccelSpec, Channel, GyroSpec, Triple
 from ins.imu_model import ImuErrorModel
@@ -116,9 +116,8 @@ class SensorProfile:
                 raise ConfigError(
                     key, f, f"< {nyq:g} Hz, the Nyquist frequency of the physics step dt = {dt:g} s"
                 )
-        ratio = 1.0 / (self.output.rate_hz * dt)
-        steps = round(ratio)
-        if steps < 1 or abs(ratio - steps) > 1e-6 * ratio:
+        steps = steps_per_sample(self.output.rate_hz, dt)
+        if not steps:
             raise ConfigError(
                 "output.rate_hz",
                 self.output.rate_hz,
