@@ -326,6 +326,7 @@ def aid_config_from_vehicle(vehicle: dict[str, Any], source: str = "vehicle") ->
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{source}: {exc}") from None
 
+
 @dataclass(frozen=True)
 class OdometerData:
     """Forward speeds ``speed`` (m,) m/s stamped ``t`` (m,); ``sigma`` m/s (scalar or (m,))."""

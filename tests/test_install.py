@@ -52,8 +52,8 @@ def _tree_files():
         ]
 
 
-def _copy_compiled_kernels(src: Path) -> bool:
-    """Copy this tree's compiled numba kernels into the copy ``src``'s cache; whether it did.
+def _copy_compiled_kernels(src: Path) -> None:
+    """Copy this tree's compiled numba kernels into the copy ``src``'s cache.
 
     The copy's sources are these, so its cache folder has the same name
     (:func:`ins.numba_cache_dir`), and numba checks each kernel by its source file's hash;
@@ -69,20 +69,19 @@ def _copy_compiled_kernels(src: Path) -> bool:
 
         subpath = _CacheLocator.get_suitable_cache_subpath
     except (ImportError, AttributeError):
-        return False
+        return
     if os.environ.get("NUMBA_CACHE_DIR"):
-        return False
+        return
     here, there = ins.numba_cache_dir(ROOT / "ins"), ins.numba_cache_dir(src / "ins")
     if here.name != there.name:
-        return False
+        return
 
     def sub(tree: Path) -> str:
         return str(subpath(str(tree / "ins" / "errorstate.py")))
 
     if not (here / sub(ROOT)).is_dir():
-        return False
+        return
     shutil.copytree(here / sub(ROOT), there / sub(src))
-    return True
 
 
 @pytest.mark.slow
