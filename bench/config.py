@@ -211,13 +211,26 @@ def dumps_toml(data: Mapping[str, Any], _prefix: str = "") -> str:
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; a syntax error becomes a one-line :class:`ConfigError`."""
+    """Read a TOML file; a syntax error becomes a one-line :class:`ConfigError`.
+
+    UTF-8, with or without the byte-order mark that some Windows editors write.
+    """
     p = Path(path)
     try:
-        with p.open("rb") as fh:
-            return tomllib.load(fh)
+        data = p.read_bytes()
     except FileNotFoundError:
         raise ConfigError("file", str(p), "an existing TOML file") from None
+    except OSError as exc:
+        raise ConfigError("file", str(p), f"a readable TOML file ({exc.strerror})") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise ConfigError(
+            "file", str(p), f"UTF-8 text (byte 0x{data[exc.start]:02x} at line {line} is not)"
+        ) from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("file", str(p), f"valid TOML ({exc})") from None
 

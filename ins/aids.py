@@ -40,7 +40,7 @@ from ins.attitude import euler_from_quat
 from ins.consider import GNSS_ERR
 from ins.detect import StandstillDetector, runs
 from ins.imu_model import ImuErrorModel
-from ins.io import read_table
+from ins.io import read_table, read_text
 from ins.measurements import TYPE_COMPONENTS, TYPE_NAMES, TYPE_UNITS, Schedule
 from ins.strapdown import KINDS, NavSolution
 
@@ -1336,8 +1336,7 @@ def _read_rows(
     The rows (k, len(names)) by :func:`ins.io.read_table`: a bad value is named by its
     column and line, as in the IMU log; so is one of a ``positive`` column (a sigma) <= 0.
     """
-    with open(path, encoding="utf-8") as fh:
-        first = fh.readline()
+    first = read_text(path).partition("\n")[0].rstrip("\r")
     if not first.startswith("# lever_b_m = "):
         raise ValueError(f"{path}: expected a first line '# lever_b_m = [x, y, z]'")
     lever = _header_triple(first, "lever_b_m", path)

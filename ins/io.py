@@ -39,6 +39,7 @@ a navigation solution is not taken for a truth. Files with the columns' earlier 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import numbers
 from collections.abc import Sequence
@@ -315,6 +316,27 @@ def gap_summary(t: ArrayLike, filled: ArrayLike | None) -> dict[str, Any]:
     return {"samples": int(f.sum()), "gaps": int(a.size), "longest_s": float(span.max() - dt)}
 
 
+def read_text(path: str | Path) -> str:
+    """Return a log file's text: UTF-8, with or without a byte-order mark (as Windows writes).
+
+    A file that cannot be read, or is not UTF-8 text, is a :class:`LogError` naming it (and
+    the line of the first byte that does not decode).
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise LogError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise LogError(
+            f"{path}: byte 0x{data[exc.start]:02x} at line {line} is not UTF-8: expected a "
+            "text file in UTF-8 (or ASCII)"
+        ) from None
+
+
 def read_table(
     path: str | Path,
     names: Sequence[str],
@@ -332,11 +354,7 @@ def read_table(
     and the aids' logs (``ins.aids``), are read by it.
     """
     path = Path(path)
-    try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(fh, delimiter=delimiter))
-    except OSError as exc:
-        raise LogError(f"{path}: cannot read ({exc.strerror})") from None
+    rows = list(csv.reader(io.StringIO(read_text(path), newline=""), delimiter=delimiter))
     first = 0  # leading comment lines ("# ...", as nav.csv's mark) and blank lines
     while first < len(rows) and (
         not any(c.strip() for c in rows[first]) or rows[first][0].lstrip().startswith("#")
@@ -472,9 +490,7 @@ def _units_map(meta: dict[str, Any]) -> ColumnMap:
 
 def _load_json(path: Path) -> dict[str, Any]:
     try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise LogError(f"{path}: cannot read ({exc.strerror})") from None
+        meta = json.loads(read_text(path))
     except json.JSONDecodeError as exc:
         raise LogError(f"{path}: invalid JSON ({exc.msg} at line {exc.lineno})") from None
     if not isinstance(meta, dict):

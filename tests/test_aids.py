@@ -1178,6 +1178,15 @@ def test_an_aiding_log_is_read_by_its_column_names(tmp_path):
                     "sigma_d_m\n1,35,139,50,1,-1,2\n")  # fmt: skip
     with pytest.raises(ValueError, match=r"column sigma_e_m is -1 at line 3: expected a sigma > 0"):
         aids.read_gnss_csv(path)
+    # Saved by a Windows tool: a byte-order mark before its first line, CRLF line ends.
+    text = "# lever_b_m = [0, 0, -0.9]; corr_time_s = 60\nt_s,lat_deg,lon_deg,alt_m,sigma_n_m,"
+    text += "sigma_e_m,sigma_d_m\n1,35,139,50,1,1.5,2\n"
+    path.write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    fx = aids.read_gnss_csv(path)
+    assert fx.lever_b == (0.0, 0.0, -0.9) and np.allclose(fx.sigma, [[1.0, 1.5, 2.0]])
+    path.write_bytes(text.replace("139", "139\xb0").encode("latin-1"))
+    with pytest.raises(ValueError, match=r"gnss.csv: byte 0xb0 at line 3 is not UTF-8"):
+        aids.read_gnss_csv(path)
 
 
 def test_a_gnss_log_names_its_correlated_error_and_the_schedule_takes_it(tmp_path):

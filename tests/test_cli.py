@@ -417,6 +417,24 @@ def test_malformed_toml_is_one_line_without_traceback(tmp_path):
     assert "bad.toml" in p.stderr
 
 
+def test_a_scenario_saved_with_a_byte_order_mark_loads_and_latin1_is_named(tmp_path):
+    """Windows editors may save a scenario with a UTF-8 byte-order mark (tomllib refuses
+    one as an invalid statement); a Latin-1 byte is a ConfigError naming it, not a codec
+    traceback."""
+    from bench.config import ConfigError, load_toml
+    from bench.scenario import load_scenario
+
+    text = 'name = "mine"\n# a lawn at 25 \u00b0C\n[drive]\nlaps = 1\n'
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    assert load_toml(bom) == {"name": "mine", "drive": {"laps": 1}}
+    assert load_scenario(bom).drive.laps == 1
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(text.encode("latin-1"))
+    with pytest.raises(ConfigError, match=r"expected UTF-8 text \(byte 0xb0 at line 2 is not\)"):
+        load_toml(latin)
+
+
 def _corrupt(src, dst, edit):
     dst.mkdir()
     shutil.copy(src / "imu.json", dst / "imu.json")

@@ -134,6 +134,28 @@ def test_a_log_may_open_with_comment_lines_and_errors_count_them(tmp_path, good_
         insio.read_csv_log(_write_csv(tmp_path / "d.csv", "# only a note", []), kind="point")
 
 
+def test_a_windows_log_reads_and_a_non_utf8_one_is_named(tmp_path, good_rows):
+    """Windows tools write CSVs with a byte-order mark and CRLF line ends: the same
+    samples. A file in another encoding (a Latin-1 degree sign in a note) is one error
+    that names the file and the line of the byte, not a bare codec message."""
+    plain = insio.read_csv_log(_write_csv(tmp_path / "a.csv", HEADER, good_rows), kind="point")
+    text = (tmp_path / "a.csv").read_text()
+    win = tmp_path / "w.csv"
+    win.write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    log = insio.read_csv_log(win, kind="point")
+    np.testing.assert_array_equal(log.t, plain.t)
+    np.testing.assert_array_equal(log.gyro, plain.gyro)
+    np.testing.assert_array_equal(log.accel, plain.accel)
+    latin = tmp_path / "l.csv"
+    latin.write_bytes(b"# logger\n# temperature 25 \xb0C\n" + text.encode())
+    with pytest.raises(insio.LogError, match=r"l\.csv: byte 0xb0 at line 2 is not UTF-8"):
+        insio.read_csv_log(latin, kind="point")
+    meta = json.dumps({"sample_kind": "point", "rate_hz": 20.0}).encode()
+    (tmp_path / "imu.json").write_bytes(b"\xef\xbb\xbf" + meta)
+    (tmp_path / "imu.csv").write_bytes(win.read_bytes())
+    assert insio.read_imu_csv(tmp_path / "imu.csv").kind == "point"
+
+
 def test_unknown_units_kind_and_other_defects(tmp_path, good_rows):
     p = _write_csv(tmp_path / "imu.csv", HEADER, good_rows)
     with pytest.raises(insio.LogError, match="gyro unit 'rpm'"):
