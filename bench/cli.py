@@ -19,6 +19,7 @@ from ins.errors import NavigationDiverged
 
 EXIT_USAGE = 2
 EXIT_FAILURE = 1  #: a run that could not give a valid result (bench.config.BenchFailure)
+ALLAN_MAX_S = 36000.0  #: longest static Allan run of insbench figures, s (10 h, about 5.5 GB)
 
 
 class UsageError(Exception):
@@ -425,8 +426,11 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     from bench import figures
     from bench.progress import Progress
 
-    if args.allan_s <= 0:
-        raise UsageError(f"--allan-s = {args.allan_s}: expected a number > 0")
+    if not 0 < args.allan_s <= ALLAN_MAX_S:  # NaN fails it too
+        raise UsageError(
+            f"--allan-s = {args.allan_s}: expected a number > 0 and <= {ALLAN_MAX_S:g} (s; a "
+            "static run holds its 500 Hz sensor chain in memory, about 0.55 GB an hour)"
+        )
     if args.seed < 0:  # here, before make_figures makes the folder
         raise UsageError(f"--seed = {args.seed}: expected a non-negative integer")
     out = _out_dir(args, "track.png")

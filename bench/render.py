@@ -7,6 +7,7 @@ nothing is set and no display exists.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -33,8 +34,12 @@ def render_frames(
     from ins.atomic import atomic_write
 
     times = [float(t) for t in times_s]
-    if any(b < a for a, b in zip(times, times[1:], strict=False)) or any(t < 0 for t in times):
-        raise ValueError(f"times = {times}: expected non-negative times in ascending order")
+    if any(b <= a for a, b in zip(times, times[1:], strict=False)) or not all(
+        math.isfinite(t) and t >= 0 for t in times
+    ):
+        raise ValueError(
+            f"times = {times}: expected distinct non-negative finite times in ascending order"
+        )
     drive = sim.DriveSim(scenario, seed)
     names = [drive.model.camera(i).name for i in range(drive.model.ncam)]
     if camera not in names:
