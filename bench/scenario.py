@@ -23,6 +23,12 @@ from bench.gnss import GnssConfig
 from bench.odometer import OdometerConfig
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+#: The longest drive a trial records, in physics steps (4 h at the 2 ms step). A drive keeps
+#: every step's state (``bench.sim.DriveSim``): about 0.9 kB a step, 1.7 GB an hour at 2 ms.
+MAX_DRIVE_STEPS = 7_200_000
+#: The most cells of the lawn's height field (the 1000 m course at the default 0.1 m has
+#: 8.8e7, and takes 2.3 GB to build).
+MAX_GROUND_CELLS = 200_000_000
 
 
 @dataclass(frozen=True)
@@ -117,7 +123,7 @@ class SurfaceConfig:
         0.003, "rms height of the ground roughness (0: flat)", unit="m", ge=0.0, le=0.05
     )
     correlation_m: float = param(
-        0.3, "horizontal correlation length of the roughness", unit="m", gt=0.0
+        0.3, "horizontal correlation length of the roughness", unit="m", gt=0.0, le=100.0
     )
     resolution_m: float = param(0.1, "height-field grid spacing", unit="m", gt=0.0, le=1.0)
 
@@ -324,6 +330,7 @@ class Scenario:
         """
         from bench.sensors.profile import load_profile
 
+        self.check_size()
         dt = self.sim.timestep_s
         if not steps_per_sample(self.sim.truth_rate_hz, dt):
             raise ConfigError(
@@ -351,6 +358,39 @@ class Scenario:
             raise ConfigError(
                 "sim.timestep_s", dt, f"a step that suits the {profile.name} profile ({exc})"
             ) from None
+
+    def check_size(self) -> None:
+        """Refuse a drive or a ground too large to hold (:data:`MAX_DRIVE_STEPS`, ...CELLS).
+
+        Before, ``drive.standstill_s = 1e9`` ended in numpy's allocation error (745 GiB) as
+        the speed profile was built, ``surface.resolution_m = 1e-5`` in one of 153 TiB. The
+        drive's length is bounded below by its rests and its laps at cruise speed; the key
+        named is the one that contributes most to it.
+        """
+        from bench import surface
+        from bench.course import Course
+
+        course, d, dt = Course(self.course), self.drive, self.sim.timestep_s
+        parts = {"standstill_s": d.standstill_s, "final_standstill_s": d.final_standstill_s}
+        if d.laps > 0:
+            parts["corner_stop_s"] = d.laps * len(course.corner_apex_s) * d.corner_stop_s
+            parts["laps"] = d.laps * course.lap_length / d.cruise_speed_mps
+        least = sum(parts.values())
+        if least > MAX_DRIVE_STEPS * dt:
+            key = max(parts, key=lambda k: parts[k])
+            raise ConfigError(
+                f"drive.{key}", getattr(d, key), f"a drive of at most {MAX_DRIVE_STEPS * dt:g} s "
+                f"({MAX_DRIVE_STEPS:g} physics steps of sim.timestep_s = {dt:g} s, each kept in "
+                f"memory, about 0.9 kB a step); this one plans {least:.6g} s or more",
+            )  # fmt: skip
+        res = self.surface.resolution_m
+        nrow, ncol = surface.grid_shape(res, surface.ground_box(course.xy)[1])
+        if nrow * ncol > MAX_GROUND_CELLS:
+            raise ConfigError(
+                "surface.resolution_m", res, f"a spacing that gives at most "
+                f"{MAX_GROUND_CELLS:.3g} height-field cells; on this course ({self.course.side_m:g}"
+                f" m sides) it gives {nrow} x {ncol} = {nrow * ncol:.3g}",
+            )  # fmt: skip
 
     def check_navigation_windows(self) -> None:
         """Refuse a static alignment or calibration window longer than the start's standstill.

@@ -38,8 +38,6 @@ from bench.scenario import Scenario
 from bench.truth import Truth, decimate, make_truth, truth_track
 from ins import earth, scoring
 
-#: Margin of ground around the course, m.
-GROUND_MARGIN = 8.0
 #: Simulated settling of the parked car on its suspension before t = 0, s.
 SETTLE_S = 8.0
 #: Name of the keyframe holding the settled start state.
@@ -146,10 +144,7 @@ def build_model(scenario: Scenario, seed: int) -> mujoco.MjModel:
     holding brake is on.
     """
     course = Course(scenario.course)
-    lo, hi = course.xy.min(axis=0), course.xy.max(axis=0)
-    ground = surface.make_ground(
-        scenario.surface, tuple((lo + hi) / 2), tuple((hi - lo) / 2 + GROUND_MARGIN), seed
-    )
+    ground = surface.make_ground(scenario.surface, *surface.ground_box(course.xy), seed)
     spec = mujoco.MjSpec.from_file(str(models.LAWN_XML))
     _configure_spec(spec, scenario, course, ground)
     spec.add_key(name=SETTLED_KEY)

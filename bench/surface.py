@@ -23,6 +23,22 @@ from bench.scenario import SurfaceConfig
 BASE_DEPTH = 0.5
 #: Elevation scale used for a flat ground (MuJoCo needs a positive one), m.
 FLAT_ELEVATION = 0.001
+#: Margin of ground around the course, m.
+GROUND_MARGIN = 8.0
+
+
+def ground_box(course_xy: NDArray[np.float64]) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Centre and half extents (m) of the ground under a course's centre line ``(n, 2)``."""
+    lo, hi = course_xy.min(axis=0), course_xy.max(axis=0)
+    c, h = (lo + hi) / 2.0, (hi - lo) / 2.0 + GROUND_MARGIN
+    return (float(c[0]), float(c[1])), (float(h[0]), float(h[1]))
+
+
+def grid_shape(resolution_m: float, half_extent: tuple[float, float]) -> tuple[int, int]:
+    """Rows and columns of a grid of spacing ``resolution_m`` covering ``+- half_extent``."""
+    ncol = int(math.ceil(2.0 * half_extent[0] / resolution_m)) + 1
+    nrow = int(math.ceil(2.0 * half_extent[1] / resolution_m)) + 1
+    return nrow, ncol
 
 
 @dataclass(frozen=True)
@@ -76,8 +92,7 @@ def make_ground(
 ) -> Ground:
     """Ground covering ``center +- half_extent`` (m), its grid spacing exactly ``resolution_m``."""
     res = config.resolution_m
-    ncol = int(math.ceil(2.0 * half_extent[0] / res)) + 1
-    nrow = int(math.ceil(2.0 * half_extent[1] / res)) + 1
+    nrow, ncol = grid_shape(res, half_extent)
     heights = np.zeros((nrow, ncol))
     if config.roughness_m > 0.0:
         noise = stream(seed, "surface").standard_normal((nrow, ncol))

@@ -969,6 +969,47 @@ def test_a_bad_profile_or_rate_is_refused_on_load(flag, line, tmp_path, capsys):
     assert not (tmp_path / "mc").exists()
 
 
+@pytest.mark.parametrize(
+    "sets, line",
+    [
+        (["drive.standstill_s=1e9"],
+         "drive.standstill_s = 1e+09: expected a drive of at most 14400 s (7.2e+06 physics "
+         "steps of sim.timestep_s = 0.002 s, each kept in memory, about 0.9 kB a step); this "
+         "one plans 1e+09 s or more"),
+        (["drive.corner_stop_s=1e7"], "drive.corner_stop_s = 1e+07: expected a drive of at most"),
+        (["course.side_m=1000", "drive.laps=100"],
+         "drive.laps = 100: expected a drive of at most 14400 s"),
+        (["drive.final_standstill_s=4000", "sim.timestep_s=0.0005"],
+         "drive.final_standstill_s = 4000: expected a drive of at most 3600 s (7.2e+06 physics "
+         "steps of sim.timestep_s = 0.0005 s"),
+        (["surface.resolution_m=1e-5"],
+         "surface.resolution_m = 1e-05: expected a spacing that gives at most 2e+08 "
+         "height-field cells; on this course (40 m sides) it gives 4721536 x 4464098 = 2.11e+13"),
+        (["surface.correlation_m=1e6"], "surface.correlation_m = 1e+06: expected a number > 0"),
+    ],
+)
+def test_a_drive_or_ground_too_large_to_hold_is_refused_on_load(sets, line, capsys):
+    """These ended in numpy's allocation errors (745 GiB for the speed profile of a 1e9 s
+    standstill, 153 TiB for a 10 um height field) or ran for hours; now one line on load."""
+    flags = [a for kv in sets for a in ("--set", kv)]
+    assert main(["config", *flags]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"insbench config: error: {line}") and err.count("\n") == 1, err
+
+
+def test_the_largest_shipped_sizes_still_load():
+    """The limits leave room for what the bench documents: a 1000 m course at the default
+    0.1 m grid (8.8e7 cells) and a standstill of most of the 4 h."""
+    from bench import surface
+    from bench.course import Course
+    from bench.scenario import MAX_GROUND_CELLS, load_scenario
+
+    big = load_scenario("triangle-3", ["course.side_m=1000", "drive.laps=2"])
+    nrow, ncol = surface.grid_shape(0.1, surface.ground_box(Course(big.course).xy)[1])
+    assert 8e7 < nrow * ncol < MAX_GROUND_CELLS
+    assert load_scenario("static-60", ["drive.standstill_s=14000"]).drive.standstill_s == 14000
+
+
 def test_a_static_window_past_the_start_standstill_is_refused_where_it_navigates(
     tmp_path, capsys
 ):
