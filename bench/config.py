@@ -42,12 +42,25 @@ class ConfigError(ValueError):
         return type(self), (self.key, self.value, self.expected)
 
 
+#: The largest lever-arm component (m) of a point on the car from its IMU (an aid's sensor).
+MAX_LEVER_M = 10.0
+
+
+def check_lever(key: str, lever: Sequence[float]) -> None:
+    """Refuse a lever arm (m, body FRD) with a component beyond :data:`MAX_LEVER_M`."""
+    if any(not abs(x) <= MAX_LEVER_M for x in lever):
+        raise ConfigError(
+            key, list(lever), f"a point on the car: each component within +-{MAX_LEVER_M:g} m "
+            "of the IMU (body FRD)",
+        )  # fmt: skip
+
 
 def steps_per_sample(rate_hz: float, dt: float) -> int:
     """Physics steps of ``dt`` (s) per sample at ``rate_hz`` (> 0); 0 where no whole number."""
     ratio = 1.0 / (rate_hz * dt)
     k = round(ratio)
     return k if k >= 1 and abs(ratio - k) <= 1e-6 * ratio else 0
+
 
 def param(
     default: Any,

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import lfilter
 
-from bench.config import ConfigError, param
+from bench.config import ConfigError, check_lever, param
 from bench.rng import stream
 from ins import attitude, earth
 
@@ -46,9 +46,16 @@ class GnssConfig:
             v = getattr(self, key)
             if len(v) != 3 or any(not (x >= 0) for x in v):
                 raise ConfigError(f"gnss.{key}", v, "3 numbers >= 0 (N, E, D)")
+        if any(not x > 0 for x in self.sigma_total_m):
+            # The fixes' R would be singular, and their gnss.csv would not read back.
+            raise ConfigError(
+                "gnss.sigma_white_m", list(self.sigma_white_m), "a sigma > 0 on every axis with "
+                f"sigma_corr_m = {list(self.sigma_corr_m)} (a near-perfect receiver: 1e-3)",
+            )  # fmt: skip
         for iv in self.outages:
             if len(iv) != 2 or not iv[0] < iv[1]:
                 raise ConfigError("gnss.outages", iv, "pairs [start, end) with start < end")
+        check_lever("gnss.lever_b", self.lever_b)
 
     @property
     def sigma_total_m(self) -> Array:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bench.config import param
+from bench.config import ConfigError, check_lever, param
 from bench.rng import stream
 
 Array = NDArray[np.float64]
@@ -57,6 +57,15 @@ class OdometerConfig:
     lever_b: tuple[float, float, float] = param(
         REAR_AXLE_LEVER_B, "IMU to the midpoint of the averaged wheel centres, body FRD", unit="m"
     )
+
+    def validate(self) -> None:
+        """Check the wheels (known, each once) and the lever arm, on load."""
+        w = self.wheels
+        if not w or any(x not in WHEELS for x in w) or len(set(w)) != len(w):
+            raise ConfigError(
+                "odometer.wheels", list(w), f"distinct names from {', '.join(WHEELS)}"
+            )
+        check_lever("odometer.lever_b", self.lever_b)
 
 
 @dataclass(frozen=True)
@@ -113,11 +122,7 @@ def odometer_samples(
     ang = np.asarray(wheel_angle, float)
     if ang.shape != (t.size, 4):
         raise ValueError(f"wheel_angle: shape {ang.shape}, expected ({t.size}, 4) (FL, FR, RL, RR)")
-    bad = [w for w in config.wheels if w not in WHEELS]
-    if bad or not config.wheels:
-        raise ValueError(
-            f"odometer.wheels = {config.wheels!r}: expected names from {', '.join(WHEELS)}"
-        )
+    config.validate()  # built in code, not loaded: its wheels and lever arm unchecked
     if not wheel_radius_m > 0:
         raise ValueError(f"wheel_radius_m = {wheel_radius_m!r}: expected a number > 0")
     cols = [WHEELS.index(w) for w in config.wheels]

@@ -332,11 +332,16 @@ class Scenario:
 
         self.check_size()
         dt = self.sim.timestep_s
-        if not steps_per_sample(self.sim.truth_rate_hz, dt):
-            raise ConfigError(
-                "sim.truth_rate_hz", self.sim.truth_rate_hz,
-                f"an integer divisor of the physics rate {1.0 / dt:g} Hz (sim.timestep_s = {dt:g})",
-            )  # fmt: skip
+        # The truth's rows and the odometer's readings are taken at physics steps: a rate
+        # the step does not divide put them off their stamps (an odometer at 1000 Hz on a
+        # 500 Hz step read zero on every other sample, twice the speed on the rest).
+        for key, rate in (("sim.truth_rate_hz", self.sim.truth_rate_hz),
+                          ("odometer.rate_hz", self.odometer.rate_hz)):  # fmt: skip
+            if not steps_per_sample(rate, dt):
+                raise ConfigError(
+                    key, rate, f"an integer divisor of the physics rate {1.0 / dt:g} Hz "
+                    f"(sim.timestep_s = {dt:g})",
+                )  # fmt: skip
         profile = load_profile(self.sensor.profile)
         # The temperature bias is a coefficient over the operating range; outside it the
         # profile says nothing (80 degC on the paper's C3A-02: 0.22 g of bias, and the

@@ -997,6 +997,37 @@ def test_a_drive_or_ground_too_large_to_hold_is_refused_on_load(sets, line, caps
     assert err.startswith(f"insbench config: error: {line}") and err.count("\n") == 1, err
 
 
+@pytest.mark.parametrize(
+    "sets, line",
+    [
+        (["odometer.rate_hz=1000"],
+         "odometer.rate_hz = 1000: expected an integer divisor of the physics rate 500 Hz "
+         "(sim.timestep_s = 0.002)"),
+        (["odometer.rate_hz=7"], "odometer.rate_hz = 7: expected an integer divisor"),
+        (['odometer.wheels=["RL","RL"]'],
+         "odometer.wheels = ['RL', 'RL']: expected distinct names from FL, FR, RL, RR"),
+        (['odometer.wheels=["XX"]'], "odometer.wheels = ['XX']: expected distinct names"),
+        (["odometer.wheels=[]"], "odometer.wheels = []: expected distinct names"),
+        (["gnss.lever_b=[1e9,0,0]"],
+         "gnss.lever_b = [1000000000.0, 0.0, 0.0]: expected a point on the car: each component "
+         "within +-10 m of the IMU (body FRD)"),
+        (["odometer.lever_b=[0,-11,0]"], "odometer.lever_b = [0.0, -11.0, 0.0]: expected a point"),
+        (["gnss.sigma_white_m=[1,0,1]", "gnss.sigma_corr_m=[0,0,0]"],
+         "gnss.sigma_white_m = [1.0, 0.0, 1.0]: expected a sigma > 0 on every axis with "
+         "sigma_corr_m = [0.0, 0.0, 0.0] (a near-perfect receiver: 1e-3)"),
+    ],
+)
+def test_an_aids_sensor_setting_that_a_trial_cannot_honour_is_refused_on_load(sets, line, capsys):
+    """Each was taken: an odometer at 1000 Hz on the 500 Hz step read zero on every other
+    sample and twice the speed on the rest; a wheel named twice counted twice; an unknown
+    wheel was refused only in the trial; a GNSS of zero sigma wrote a gnss.csv that
+    ``insbench nav`` refuses (its sigma must be > 0)."""
+    flags = [a for kv in sets for a in ("--set", kv)]
+    assert main(["config", *flags]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"insbench config: error: {line}") and err.count("\n") == 1, err
+
+
 def test_the_largest_shipped_sizes_still_load():
     """The limits leave room for what the bench documents: a 1000 m course at the default
     0.1 m grid (8.8e7 cells) and a standstill of most of the 4 h."""
