@@ -614,9 +614,13 @@ def build_schedule(
         s.nhc_slip = np.array([float(config.nhc_slip_s)])
     s.second_order = second_order_weights(config.second_order)
     tol = 0.5 * dt
-    for name, data in (("odo", odometer), ("gnss", gnss), ("mark", mark)):
+    for name, data, key in (("odo", odometer, "odometer"), ("gnss", gnss, "gnss"),
+                            ("mark", mark, "mark")):  # fmt: skip
         if name in names and data is None:
-            raise ValueError(f"aids: '{name}' needs {name} measurements, none were given")
+            raise ValueError(
+                f"aids: '{name}' needs {key} measurements, none were given (navigate's "
+                f"aux['{key}'], as ins.aids.read_{key}_csv reads them)"
+            )
     if "odo" in names and odometer is not None:
         kept, j = sample_index(t, np.asarray(odometer.t, float) + config.imu_delay_s, tol)
         speed = np.asarray(odometer.speed, float).reshape(-1)
@@ -1245,6 +1249,28 @@ def write_odometer_csv(path, data: OdometerData) -> None:
         ["t_s", "speed_m_s", "sigma_m_s"],
         np.column_stack([data.t, data.speed, np.broadcast_to(data.sigma, np.shape(data.t))]),
     )
+
+
+#: What ``ins.pipeline.navigate``'s ``aux`` takes, by key: the type of each value.
+AUX_TYPES: dict[str, type] = {
+    "aid_config": AidConfig, "odometer": OdometerData, "gnss": GnssData, "mark": MarkData,
+    "record_cov": bool,
+}  # fmt: skip
+
+
+def check_aux(aux: dict[str, Any]) -> None:
+    """Refuse an ``aux`` key that nothing reads (a misspelt one was ignored) or a wrong type."""
+    for key, value in aux.items():
+        if key not in AUX_TYPES:
+            raise ValueError(f"aux[{key!r}]: expected a key of {', '.join(AUX_TYPES)}")
+        want = AUX_TYPES[key]
+        if want is bool:
+            if not isinstance(value, bool | np.bool_):
+                raise ValueError(f"aux[{key!r}] = {value!r}: expected True or False")
+        elif not isinstance(value, want):
+            raise ValueError(
+                f"aux[{key!r}] is of type {type(value).__name__}: expected ins.aids.{want.__name__}"
+            )
 
 
 def read_odometer_csv(path) -> OdometerData:

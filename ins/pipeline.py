@@ -351,6 +351,10 @@ def navigate(
     through them.
     """
     t, gyro, accel = check_inputs(t, gyro, accel, kind, rate_hz, init)
+    if aux:
+        from ins.aids import check_aux  # the aided filter's module: imported where it runs
+
+        check_aux(aux)
     fill = None if filled is None else np.asarray(filled, bool).reshape(t.size)
     measured = np.ones(t.size, bool) if fill is None else ~fill  # the samples that are data
     delays = channel_delays(options.imu_delay_s)

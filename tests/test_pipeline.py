@@ -533,3 +533,41 @@ def test_navigate_refuses_a_scripts_bad_arrays_by_name():
     for change, message in cases:
         with pytest.raises(ValueError, match=message):
             check_inputs(**{**base, **change})
+
+
+def test_navigate_refuses_an_aux_it_would_ignore_or_misread():
+    """A misspelt ``aux`` key was ignored (the run went on without the aid's data, or
+    without its settings); a wrong type ended in an AttributeError inside the filter. The
+    aid's missing data is named by the key and the reader that gives it."""
+    from ins import pipeline
+    from ins.aids import AidConfig, OdometerData
+
+    n = 600
+    t = 0.05 * np.arange(1, n + 1)
+    gyro, accel = np.zeros((n, 3)), np.tile([0.0, 0.0, -9.8], (n, 1))
+    init = pipeline.InitialConditions(lat=np.radians(37.28), lon=np.radians(127.04), alt=50.0,
+                                      yaw=0.0, sigma_yaw=0.01)  # fmt: skip
+    model = _small_model()
+
+    def nav(aids, aux):
+        options = pipeline.parse_options(align="static:15", calibrate="none", aids=aids,
+                                         vertical="damped", yaw="known")  # fmt: skip
+        return pipeline.navigate(t, gyro, accel, kind="point", rate_hz=20.0, init=init,
+                                 error_model=model, options=options, aux=aux)  # fmt: skip
+
+    cases = [
+        ("zupt", {"aid_confg": AidConfig()},
+         r"aux\['aid_confg'\]: expected a key of aid_config, odometer, gnss, mark, record_cov"),
+        ("zupt+odo", {"odometer": 3},
+         r"aux\['odometer'\] is of type int: expected ins\.aids\.OdometerData"),
+        ("zupt", {"record_cov": 1}, r"aux\['record_cov'\] = 1: expected True or False"),
+        ("zupt+odo", {},
+         r"'odo' needs odometer measurements, none were given \(navigate's aux\['odometer'\], "
+         r"as ins\.aids\.read_odometer_csv reads them\)"),
+    ]  # fmt: skip
+    for aids, aux, message in cases:
+        with pytest.raises(ValueError, match=message):
+            nav(aids, aux)
+    still = OdometerData(t, np.zeros(n), np.full(n, 0.01), (-1.0, 0.0, 0.2))
+    run = nav("zupt+odo", {"odometer": still, "record_cov": np.True_})
+    assert np.all(np.isfinite(run.solution.lat))
