@@ -475,8 +475,8 @@ def _check_initial_flags(args: Any) -> None:
     yaw, sigma = args.init_yaw_deg, args.init_yaw_sigma_deg
     if yaw is not None and not math.isfinite(yaw):
         raise ConfigError("--init-yaw-deg", yaw, "a finite number (deg)")
-    if not (math.isfinite(sigma) and sigma >= 0.0):
-        raise ConfigError("--init-yaw-sigma-deg", sigma, "a number >= 0 (deg)")
+    if not (math.isfinite(sigma) and 0.0 <= sigma <= 180.0):
+        raise ConfigError("--init-yaw-sigma-deg", sigma, "a number >= 0 and <= 180 (deg)")
 
 
 def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
@@ -516,6 +516,8 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
             f"{args.imu}: the log has no error_model (imu.json); it is needed for alignment sigmas"
         )
     yaw = None if args.init_yaw_deg is None else float(np.deg2rad(args.init_yaw_deg))
+    if yaw is not None and not -np.pi < yaw <= np.pi:  # 720 deg is north, as 0 is
+        yaw = float(attitude.wrap_angle(yaw))
     init = pipeline.InitialConditions(
         lat=float(lat),
         lon=float(lon),

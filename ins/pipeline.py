@@ -324,6 +324,24 @@ def check_inputs(
             )
     if not (np.isfinite(init.alt) and -1.0e4 <= init.alt <= 1.0e5):
         raise ValueError(f"init.alt = {init.alt!r}: expected a height in [-10000, 100000] m")
+    if init.yaw is not None and not (np.isfinite(init.yaw) and abs(init.yaw) <= 2 * np.pi):
+        raise ValueError(
+            f"init.yaw = {init.yaw!r}: expected radians, |yaw| <= {2 * np.pi:.6g} (degrees? "
+            "np.radians)"
+        )
+    if not (np.isfinite(init.sigma_yaw) and 0.0 <= init.sigma_yaw <= np.pi):
+        raise ValueError(f"init.sigma_yaw = {init.sigma_yaw!r}: expected radians in [0, pi]")
+    if not (np.isfinite(init.sigma_pos_m) and init.sigma_pos_m >= 0.0):
+        raise ValueError(f"init.sigma_pos_m = {init.sigma_pos_m!r}: expected a number >= 0 (m)")
+    for name, v, n in (("v_n", init.v_n, 3), ("q_nb", init.q_nb, 4)):
+        a = None if v is None else np.asarray(v, float)
+        if a is not None and (a.shape != (n,) or not np.isfinite(a).all()):
+            raise ValueError(f"init.{name} = {v!r}: expected {n} finite numbers")
+    if init.q_nb is not None and abs(np.linalg.norm(init.q_nb) - 1.0) > 1e-6:
+        raise ValueError(
+            f"init.q_nb = {init.q_nb!r}: expected a unit quaternion [w, x, y, z] (norm "
+            f"{np.linalg.norm(init.q_nb):.9g})"
+        )
     return t, gyro, accel
 
 

@@ -881,7 +881,9 @@ def test_bad_imu_delay_is_a_one_line_error(static_trial, tmp_path, capsys, delay
         (["--init-alt-m=-1e7"], "--init-alt-m = -1e+07: expected a number >= -1000 and <= 100000"),
         (["--init-yaw-deg", "inf"], "--init-yaw-deg = inf: expected a finite number (deg)"),
         (["--init-yaw-deg", "0", "--init-yaw-sigma-deg", "-1"],
-         "--init-yaw-sigma-deg = -1: expected a number >= 0 (deg)"),
+         "--init-yaw-sigma-deg = -1: expected a number >= 0 and <= 180 (deg)"),
+        (["--init-yaw-deg", "0", "--init-yaw-sigma-deg", "1e9"],
+         "--init-yaw-sigma-deg = 1e+09: expected a number >= 0 and <= 180 (deg)"),
     ],
 )
 def test_bad_initial_conditions_are_refused_in_the_flags_units(
@@ -894,6 +896,15 @@ def test_bad_initial_conditions_are_refused_in_the_flags_units(
     assert main(["nav", str(static_trial / "imu.csv"), *flags, "--out", str(out)]) == 2
     assert capsys.readouterr().err == f"insbench nav: error: {line}\n"
     assert not out.exists()
+
+
+def test_a_heading_past_a_turn_is_the_same_heading(static_trial, tmp_path):
+    """``--init-yaw-deg 720`` was refused by the pipeline's check in radians; a heading of
+    two turns is north, and navigates as 0 does, to the byte."""
+    for deg in ("0", "720"):
+        assert main(["nav", str(static_trial / "imu.csv"), "--init-yaw-deg", deg,
+                     "--out", str(tmp_path / deg)]) == 0  # fmt: skip
+    assert (tmp_path / "0" / "nav.csv").read_bytes() == (tmp_path / "720" / "nav.csv").read_bytes()
 
 
 def test_a_failed_seed_of_a_pooled_mc_is_one_line_naming_it(tmp_path, monkeypatch, capsys):

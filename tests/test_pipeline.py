@@ -529,6 +529,16 @@ def test_navigate_refuses_a_scripts_bad_arrays_by_name():
          r"init\.lat = 37\.28: expected radians"),
         ({"init": InitialConditions(lat=0.65, lon=127.0, alt=50.0)},
          r"init\.lon = 127\.0: expected radians"),
+        ({"init": InitialConditions(lat=0.65, lon=2.2, alt=50.0, yaw=90.0)},
+         r"init\.yaw = 90\.0: expected radians, \|yaw\| <= 6\.28319 \(degrees\? np\.radians\)"),
+        ({"init": InitialConditions(lat=0.65, lon=2.2, alt=50.0, sigma_yaw=-0.1)},
+         r"init\.sigma_yaw = -0\.1: expected radians in \[0, pi\]"),
+        ({"init": InitialConditions(lat=0.65, lon=2.2, alt=50.0, sigma_pos_m=np.nan)},
+         r"init\.sigma_pos_m = nan: expected a number >= 0 \(m\)"),
+        ({"init": InitialConditions(lat=0.65, lon=2.2, alt=50.0, v_n=np.zeros(2))},
+         r"init\.v_n = .*: expected 3 finite numbers"),
+        ({"init": InitialConditions(lat=0.65, lon=2.2, alt=50.0, q_nb=np.array([1.0, 0, 0, 0.1]))},
+         r"init\.q_nb = .*: expected a unit quaternion \[w, x, y, z\] \(norm 1\.00498756\)"),
     ]  # fmt: skip
     for change, message in cases:
         with pytest.raises(ValueError, match=message):
