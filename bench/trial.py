@@ -623,13 +623,20 @@ def read_log_spec(
         accel_unit = "g"
         gyro_sign = [1, -1, -1]        # e.g. a FLU sensor read as FRD
         accel_sign = [1, -1, -1]
+        [vehicle]                      # optional: the NHC's point and the aids' settings
+        nhc_lever_b_m = [-1.0, 0.0, 0.5]   # IMU to the rear axle's ground contact, FRD, m
+
+    ``[vehicle]`` takes the keys of a bench log's ``imu.json`` vehicle block
+    (``ins.aids.VEHICLE_KEYS`` and ``nhc_lever_b_m``); without it the NHC holds the IMU's
+    own point (``ins.aids.AidConfig``'s defaults).
     """
     from bench.config import ConfigError, from_dict, load_toml
     from ins import io as ins_io
+    from ins.aids import aid_config_from_vehicle
     from ins.imu_model import ImuErrorModel
 
     spec = load_toml(spec_path)
-    known = {"sample_kind", "rate_hz", "error_model", "site", "columns"}
+    known = {"sample_kind", "rate_hz", "error_model", "site", "columns", "vehicle"}
     for k in spec:
         if k not in known:
             raise ConfigError(k, spec[k], f"a log-spec key: {', '.join(sorted(known))}")
@@ -665,7 +672,11 @@ def read_log_spec(
                 raise ConfigError(f"site.{k}", None, "a number (the log's site has no default)")
         where = from_dict(LogSite, site, "site.")
         lla = (np.deg2rad(where.lat_deg), np.deg2rad(where.lon_deg), where.alt_m)
-    return ins_io.read_csv_log(
+    vehicle = spec.get("vehicle", {})
+    if not isinstance(vehicle, dict):
+        raise ConfigError("vehicle", vehicle, "a [vehicle] table")
+    aid_config_from_vehicle(vehicle, f"{spec_path}: vehicle")  # each key checked, here
+    log = ins_io.read_csv_log(
         imu_path,
         columns,
         kind=spec["sample_kind"],
@@ -675,6 +686,7 @@ def read_log_spec(
         max_gap_s=max_gap_s,
         rate_tol=ins_io.RATE_TOL if rate_tol is None else rate_tol,
     )
+    return dataclasses.replace(log, meta={**log.meta, "vehicle": vehicle}) if vehicle else log
 
 
 def _aux_from_files(folder: Path, aids: str) -> dict[str, Any]:

@@ -660,6 +660,38 @@ def test_nav_reads_a_foreign_csv_through_a_log_spec(static_trial, tmp_path):
     assert a["final_error_m"] == pytest.approx(b["final_error_m"], rel=1e-6, abs=1e-6)
 
 
+def test_a_log_specs_vehicle_table_sets_the_aids_as_imu_json_does(static_trial, tmp_path, capsys):
+    """A foreign log had no way to give the NHC's point or the aids' settings: the NHC held
+    the IMU's own point with AidConfig's defaults. ``[vehicle]`` takes imu.json's vehicle
+    block: with the bench log's own, the foreign copy navigates to the byte as the bench log
+    does; without it, not (the ZUPT sigma at rest differs); a misspelt key is named."""
+    meta = json.loads((static_trial / "imu.json").read_text())
+    start = meta["initial_position"]
+    common = ["--aids", "zupt+nhc", "--init-yaw-deg", "0", "--imu-delay-s", "0",
+              "--init-lat-deg", str(start["lat_deg"]), "--init-lon-deg", str(start["lon_deg"]),
+              "--init-alt-m", str(start["alt_m"])]  # fmt: skip
+    shutil.copy(static_trial / "imu.csv", tmp_path / "log.csv")
+    site = "".join(f"{k} = {meta['site'][k]!r}\n" for k in ("lat_deg", "lon_deg", "alt_m"))
+    base = f'sample_kind = "point"\nerror_model = "paper"\n[site]\n{site}'  # nav.csv's origin
+    vehicle = "".join(f"{k} = {json.dumps(v)}\n" for k, v in meta["vehicle"].items())
+    runs = {"bench": [str(static_trial / "imu.csv")]}
+    for name, text in (("with", base + "[vehicle]\n" + vehicle), ("without", base)):
+        (tmp_path / f"{name}.toml").write_text(text)
+        runs[name] = [str(tmp_path / "log.csv"), "--log-spec", str(tmp_path / f"{name}.toml")]
+    for name, log in runs.items():
+        assert main(["nav", *log, *common, "--out", str(tmp_path / name)]) == 0
+    nav = {n: (tmp_path / n / "nav.csv").read_bytes() for n in runs}
+    assert nav["with"] == nav["bench"] and nav["without"] != nav["bench"]
+    (tmp_path / "bad.toml").write_text(base + "[vehicle]\nnhc_lever_m = [-1, 0, 0.5]\n")
+    bad = [str(tmp_path / "log.csv"), "--log-spec", str(tmp_path / "bad.toml")]
+    capsys.readouterr()
+    assert main(["nav", *bad, *common, "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err
+    line = f"{tmp_path / 'bad.toml'}: vehicle.nhc_lever_m: unknown; expected one of nhc_lever_b_m"
+    assert line in err
+    assert err.count("\n") == 1 and not (tmp_path / "bad").exists()
+
+
 def test_the_readmes_log_spec_reads_a_log_as_it_describes(static_trial, tmp_path):
     """The README's log-spec example, as it stands, on a log written as it says (ms, deg/s,
     g, FLU axes, its column names): the bench log's own solution."""
