@@ -333,10 +333,10 @@ def check_inputs(
         raise ValueError(f"init.sigma_yaw = {init.sigma_yaw!r}: expected radians in [0, pi]")
     if not (np.isfinite(init.sigma_pos_m) and init.sigma_pos_m >= 0.0):
         raise ValueError(f"init.sigma_pos_m = {init.sigma_pos_m!r}: expected a number >= 0 (m)")
-    for name, v, n in (("v_n", init.v_n, 3), ("q_nb", init.q_nb, 4)):
-        a = None if v is None else np.asarray(v, float)
-        if a is not None and (a.shape != (n,) or not np.isfinite(a).all()):
-            raise ValueError(f"init.{name} = {v!r}: expected {n} finite numbers")
+    for name, given, n in (("v_n", init.v_n, 3), ("q_nb", init.q_nb, 4)):
+        vec = None if given is None else np.asarray(given, float)
+        if vec is not None and (vec.shape != (n,) or not np.isfinite(vec).all()):
+            raise ValueError(f"init.{name} = {given!r}: expected {n} finite numbers")
     if init.q_nb is not None and abs(np.linalg.norm(init.q_nb) - 1.0) > 1e-6:
         raise ValueError(
             f"init.q_nb = {init.q_nb!r}: expected a unit quaternion [w, x, y, z] (norm "
