@@ -323,7 +323,7 @@ class Scenario:
     nav: NavConfig = NavConfig()
 
     def validate(self) -> None:
-        """Check the sensor profile and the rates that the physics step must divide, on load.
+        """Check the size (:meth:`check_size`), the sensor profile and the rates, on load.
 
         Before, a trial found them half-way, or a pool's worker did: an unknown profile, or
         the truth's rate as ``rate_hz = 7``, without its key.
