@@ -398,7 +398,7 @@ class Scenario:
             )  # fmt: skip
 
     def check_navigation_windows(self) -> None:
-        """Refuse a static alignment or calibration window longer than the start's standstill.
+        """Refuse a static window longer than the start's standstill, or than a rest's drive.
 
         Not on load: a drive alone (``insbench drive``, the tests' short drives) may start
         sooner. A trial's would align and calibrate on the car driving off (standstill_s = 5
@@ -412,6 +412,16 @@ class Scenario:
                     f"standstill (drive.standstill_s = {self.drive.standstill_s:g} s): the car "
                     "drives off after it",
                 )  # fmt: skip
+        rest = self.drive.standstill_s + self.drive.final_standstill_s
+        static = max(opts.align_s, opts.calibrate_s)
+        if self.drive.laps == 0 and not rest > static:
+            # Else found after the drive: "truth has 1 samples", or "the log ends 15.00 s
+            # after its start, within its static window".
+            raise ConfigError(
+                "drive.final_standstill_s", self.drive.final_standstill_s, "a rest that goes "
+                f"on after the static window ({static:g} s, nav.align and nav.calibrate), with "
+                f"samples to navigate (drive.standstill_s + final_standstill_s = {rest:g} s)",
+            )  # fmt: skip
 
 
 def scenario_names() -> list[str]:

@@ -1084,6 +1084,29 @@ def test_the_largest_shipped_sizes_still_load():
     assert load_scenario("static-60", ["drive.standstill_s=14000"]).drive.standstill_s == 14000
 
 
+def test_a_rest_that_ends_within_its_static_window_is_refused_before_the_drive(tmp_path, capsys):
+    """A drive at rest (no laps) no longer than the static window was driven, then failed:
+    ``truth has 1 samples`` for a drive of 0 s (no key named), or the pipeline's 'the log
+    ends within its static window'. Now one line on the key to lengthen, before the drive."""
+    cases = [
+        (["drive.final_standstill_s=0"], "15 s"),
+        (["drive.laps=0", "drive.standstill_s=0", "drive.final_standstill_s=0"], "0 s"),
+    ]
+    for sets, rest in cases:
+        flags = [a for kv in sets for a in ("--set", kv)]
+        for command in ("trial", "mc"):
+            out = tmp_path / command
+            assert main([command, "--scenario", "static-60", *flags, "--out", str(out)]) == 2
+            assert capsys.readouterr().err == (
+                f"insbench {command}: error: drive.final_standstill_s = 0: expected a rest that "
+                "goes on after the static window (15 s, nav.align and nav.calibrate), with samples "
+                f"to navigate (drive.standstill_s + final_standstill_s = {rest})\n"
+            )
+            assert not out.exists()
+    ok = ["--scenario", "static-60", "--set", "drive.final_standstill_s=0"]
+    assert main(["drive", *ok, "--out", str(tmp_path / "d")]) == 0  # a drive alone may
+
+
 def test_a_static_window_past_the_start_standstill_is_refused_where_it_navigates(
     tmp_path, capsys
 ):
