@@ -42,6 +42,7 @@ import csv
 import io
 import json
 import numbers
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -534,10 +535,12 @@ def read_imu_npz(path: str | Path, max_gap_s: float = 0.0, rate_tol: float = RAT
     interval's relative tolerance (:func:`read_csv_log`).
     """
     path = Path(path)
+    if path.is_file() and not zipfile.is_zipfile(path):  # numpy would try it as a pickle
+        raise LogError(f"{path}: not an NPZ archive (the zip of arrays that write_imu_npz writes)")
     try:
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise LogError(f"{path}: cannot read as NPZ ({exc})") from None
     for k in ("t", "gyro", "accel", "meta"):
         if k not in data:

@@ -369,3 +369,20 @@ def test_the_readme_documents_the_trajectory_columns_as_written():
     (nav_row,) = [ln for ln in readme.splitlines() if ln.startswith("| `nav.csv` |")]
     assert f"`{insio.NAV_CSV_MARK}`" in nav_row
 
+
+
+def test_a_file_that_is_no_npz_archive_is_named_as_such(tmp_path):
+    """Text or a broken zip named .npz ended in zipfile's BadZipFile traceback, or in
+    numpy's advice about pickled data (np.load tries a non-zip file as a pickle)."""
+    t, g, a = _samples()
+    good = insio.write_imu_npz(
+        tmp_path / "good.npz", insio.ImuLog(t, g, a, "point", 20.0)
+    )
+    assert insio.read_imu_log(good).kind == "point"
+    for name, data in (("text.npz", b"hello"), ("zip.npz", b"PK\x03\x04garbage")):
+        (tmp_path / name).write_bytes(data)
+        with pytest.raises(insio.LogError, match=rf"{name}: not an NPZ archive"):
+            insio.read_imu_log(tmp_path / name)
+    np.savez(tmp_path / "part.npz", t=t, gyro=g, meta=np.array("{}"))
+    with pytest.raises(insio.LogError, match=r"part\.npz: missing array 'accel'"):
+        insio.read_imu_log(tmp_path / "part.npz")
