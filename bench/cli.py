@@ -19,6 +19,7 @@ from ins.errors import NavigationDiverged
 
 EXIT_USAGE = 2
 EXIT_FAILURE = 1  #: a run that could not give a valid result (bench.config.BenchFailure)
+EXIT_BROKEN_PIPE = 141  #: stdout's reader closed the pipe (128 + SIGPIPE)
 ALLAN_MAX_S = 36000.0  #: longest static Allan run of insbench figures, s (10 h, about 5.5 GB)
 
 
@@ -211,6 +212,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_scenarios)
 
     p = sub.add_parser("sensors", help="list the shipped sensor profiles (--sensor NAME)")
+    p.add_argument(
+        "name", nargs="?", default=None,
+        help="print this shipped profile's TOML, with its sources, to start one of your own "
+        "(insbench sensors bmi088 > mine.toml; --sensor mine.toml)",
+    )  # fmt: skip
     p.set_defaults(func=_cmd_sensors)
 
     p = sub.add_parser("config", help="print a scenario's fully resolved configuration as TOML")
@@ -407,8 +413,15 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_sensors(args: argparse.Namespace) -> int:
-    from bench.sensors.profile import load_profile, profile_names
+    from bench.sensors.profile import PROFILE_DIR, load_profile, profile_names
 
+    if args.name is not None:
+        if args.name not in profile_names():
+            raise ConfigError(
+                "name", args.name, f"a shipped profile: {', '.join(profile_names())}"
+            )
+        sys.stdout.write((PROFILE_DIR / f"{args.name}.toml").read_text(encoding="utf-8"))
+        return 0
     for name in profile_names():
         sys.stdout.write(f"{name:<20} {load_profile(name).description}\n")
     return 0
@@ -595,7 +608,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     args = _parse(build_parser(), argv)
     try:
-        return int(args.func(args) or 0)
+        rc = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+        return rc
+    except BrokenPipeError:
+        # The reader went away (insbench sensors | head -2): no traceback, and none at exit
+        # either (stdout onto /dev/null); 141 = 128 + SIGPIPE, as a shell tool ends.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
     # bad input, and an output path that cannot be written (a directory in a file's place)
     except (ConfigError, UsageError, ValueError, FileNotFoundError, IsADirectoryError,
             NotADirectoryError, PermissionError) as exc:  # fmt: skip

@@ -483,6 +483,42 @@ def test_unknown_units_in_the_log_metadata(static_trial, tmp_path):
     assert "Traceback" not in p.stderr
 
 
+def test_sensors_name_prints_the_shipped_profile_to_start_ones_own(tmp_path, capsys):
+    """``insbench sensors NAME`` prints the shipped TOML (its datasheet and chosen marks
+    with it); saved and renamed, it loads as a profile of its own with the same values."""
+    from pathlib import Path
+
+    import bench
+    from bench.sensors.profile import load_profile
+
+    shipped = Path(bench.__file__).parent / "profiles" / "bmi088.toml"
+    assert main(["sensors", "bmi088"]) == 0
+    text = capsys.readouterr().out
+    assert text == shipped.read_text()
+    mine = tmp_path / "mine.toml"
+    mine.write_text(text.replace('name = "bmi088"', 'name = "mine"'))
+    assert load_profile(mine).name == "mine"
+    assert load_profile(mine).error_model() == load_profile("bmi088").error_model()
+    assert main(["sensors", "nosuch"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("insbench sensors: error: name = 'nosuch': expected a shipped profile")
+
+
+def test_a_reader_that_closes_the_pipe_ends_the_command_quietly():
+    """``insbench sensors | head -1`` ended in a BrokenPipeError traceback. Now exit 141
+    (128 + SIGPIPE, as a shell tool ends) and nothing on stderr."""
+    import os
+
+    r, w = os.pipe()
+    os.close(r)  # the reader is gone before the first line
+    try:
+        p = subprocess.run([sys.executable, "-m", "bench.cli", "sensors"], stdout=w,
+                           stderr=subprocess.PIPE, text=True, timeout=120)  # fmt: skip
+    finally:
+        os.close(w)
+    assert p.returncode == 141 and p.stderr == "", p.stderr
+
+
 @pytest.mark.parametrize("command, folder", [("scenarios", "scenarios"), ("sensors", "profiles")])
 def test_listing_names_every_shipped_file_with_its_description(command, folder, capsys):
     """``insbench scenarios`` and ``insbench sensors``: a line a shipped TOML, its name (what
@@ -504,7 +540,8 @@ def test_listing_names_every_shipped_file_with_its_description(command, folder, 
 
 
 def _readme_commands() -> list[str]:
-    """Every ``insbench`` command line of the README's code blocks, continuations joined."""
+    """Every ``insbench`` command line of the README's code blocks, continuations joined,
+    without a shell's redirection or pipe after it."""
     import re
     from pathlib import Path
 
@@ -513,7 +550,8 @@ def _readme_commands() -> list[str]:
     for block in re.findall(r"^```[a-z]*\n(.*?)^```", text, flags=re.S | re.M):
         for line in block.replace("\\\n", " ").splitlines():
             if line.startswith("insbench "):
-                lines.append(line.split(" # ")[0].strip())
+                command = line.split(" # ")[0]
+                lines.append(command.split(" > ")[0].split(" | ")[0].strip())  # no redirection
     return lines
 
 
