@@ -492,6 +492,11 @@ def _cmd_mc(args: argparse.Namespace) -> int:
         raise UsageError(
             f"--aids = {args.aids!r}: expected a comma-separated list of distinct aid sets"
         )
+    if args.nees and not any(parse_aids(a) for a in aid_sets):
+        raise UsageError(
+            f"--nees with --aids = {args.aids!r}: expected an aid set that runs the filter "
+            "(none has no covariance to test)"
+        )
     _sensor_set(args)
     scenario = _scenario(args, navigates=True)
     out = Path(args.out)

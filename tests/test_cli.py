@@ -292,6 +292,8 @@ def test_a_cold_numba_cache_is_announced_on_a_terminal_only(tmp_path, monkeypatc
         (["mc", "--aids", "zupt,zupt"], "--aids"),
         (["mc", "--aids", "zupt+nhc,nhc+zupt"], "distinct aid sets"),
         (["mc", "--aids", "zupt,warp"], "unknown aid 'warp'"),
+        (["mc", "--aids", "none", "--nees"],
+         "--nees with --aids = 'none': expected an aid set that runs the filter"),
         (["render", "--t", "10", "--t", "500"], "--t 500: after the end of the drive (124.43 s)"),
         (["render", "--t", "nan"], "times = [nan]: expected distinct non-negative finite times"),
         (["render", "--t", "3", "--t", "3"], "times = [3.0, 3.0]: expected distinct"),
