@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -218,7 +219,11 @@ def run_trial(
     figures: bool = True,
     progress: Any = None,
 ) -> TrialResult:
-    """Drive, emit IMU samples, navigate and score one (scenario, seed)."""
+    """Drive, emit IMU samples, navigate and score one (scenario, seed).
+
+    With ``out``, its files there; those of :data:`TRIAL_FILES` that this run does not write
+    are removed (:func:`remove_stale`).
+    """
     from bench import imu_log
 
     scenario.check_navigation_windows()
@@ -261,7 +266,29 @@ def run_trial(
                 paths["updates"] = str(
                     write_updates_figure(out / "updates.png", run, truth.t, truth.rpy[:, 2])
                 )
+        remove_stale(out, TRIAL_FILES, paths)
     return TrialResult(metrics, paths, bench.truth, bench.samples, run)
+
+
+#: Every file a trial may write in its folder, and ``insbench nav``. A run removes those of
+#: its own that it did not write this time but an earlier run into the same folder did (an
+#: unaided run: no nav_sigma.csv; a digital IMU: no imu_counts.csv; --no-figures): they
+#: would sit beside files of another run. Nothing else in the folder is touched.
+TRIAL_FILES = (
+    "config.toml", "truth.csv", "track.png", "imu.csv", "imu_counts.csv", "imu.json",
+    "imu.npz", "nav.csv", "odometer.csv", "gnss.csv", "mark.csv", "nav_sigma.csv",
+    "innovations.csv", "metrics.json", "imu_raw.png", "updates.png",
+)  # fmt: skip
+NAV_FILES = ("nav.csv", "nav_sigma.csv", "innovations.csv", "metrics.json", "updates.png")
+
+
+def remove_stale(out: Path, names: Sequence[str], paths: dict[str, str]) -> list[str]:
+    """Delete the files ``names`` in ``out`` that are not among ``paths``; return them."""
+    written = {Path(p).resolve() for p in paths.values()}
+    stale = [n for n in names if (out / n).is_file() and (out / n).resolve() not in written]
+    for n in stale:
+        (out / n).unlink()
+    return stale
 
 
 def write_updates_figure(path: Path, run: Any, t_ref: Any = None, yaw_ref: Any = None) -> Path:
@@ -568,8 +595,7 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
     # north/east/down relative to the log's site (as in truth.csv), else to the start.
     site = (log.lat, log.lon, log.alt)
     origin = np.array(site if None not in site else (lat, lon, alt), dtype=float)
-    ins_io.write_nav_csv(out / "nav.csv", run.solution, origin)
-    paths: dict[str, str] = {}
+    paths = {"nav": str(ins_io.write_nav_csv(out / "nav.csv", run.solution, origin))}
     _write_filter_outputs(out, run, paths)
     # Without truth, metrics.json holds what the run says of itself: the alignment, the
     # calibration, the filter's own 2drms and each aid's NIS and whiteness, the only checks
@@ -581,10 +607,11 @@ def run_nav_cli(args: argparse.Namespace) -> dict[str, Any]:
         metrics = {**scoring.score(truth, run.solution, t_start=run.t_start), **metrics}
     metrics.update({k: v for k, v in run.extras.items() if k.endswith("_m")})
     metrics.update(_filter_metrics(run.extras))
-    write_json(out / "metrics.json", metrics)
+    paths["metrics"] = str(write_json(out / "metrics.json", metrics))
     if "result" in run.extras:
         ref = (None, None) if truth is None else (truth.t, truth.rpy[:, 2])
-        write_updates_figure(out / "updates.png", run, *ref)
+        paths["updates"] = str(write_updates_figure(out / "updates.png", run, *ref))
+    remove_stale(out, NAV_FILES, paths)
     return metrics
 
 

@@ -700,6 +700,33 @@ def test_nav_reads_a_foreign_csv_through_a_log_spec(static_trial, tmp_path):
     assert a["final_error_m"] == pytest.approx(b["final_error_m"], rel=1e-6, abs=1e-6)
 
 
+def test_a_run_into_an_earlier_runs_folder_leaves_none_of_its_files_behind(tmp_path):
+    """An unaided trial into an aided one's folder kept its nav_sigma.csv, innovations.csv
+    and updates.png, which then sat beside a nav.csv they do not describe; --no-figures kept
+    the old PNGs. ``insbench nav`` into a trial's folder removes only its own stale outputs:
+    the trial's log and truth, its input, stay. A file of the user's is never touched."""
+    from bench.trial import TRIAL_FILES
+
+    out = tmp_path / "run"
+    base = ["--scenario", "static-60", "--seed", "3", "--out", str(out)]
+    assert main(["trial", *base, "--aids", "zupt"]) == 0
+    (out / "notes.txt").write_text("mine")
+    assert {"nav_sigma.csv", "innovations.csv", "updates.png", "track.png"} <= {
+        f.name for f in out.iterdir()
+    }
+    assert main(["trial", *base, "--aids", "none", "--no-figures"]) == 0
+    left = {f.name for f in out.iterdir()}
+    assert left == {"config.toml", "truth.csv", "imu.csv", "imu_counts.csv", "imu.json",
+                    "imu.npz", "nav.csv", "odometer.csv", "gnss.csv", "mark.csv",
+                    "metrics.json", "notes.txt"}  # fmt: skip
+    assert left - {"notes.txt"} <= set(TRIAL_FILES)
+    nav = ["nav", str(out / "imu.csv"), "--init-yaw-deg", "0", "--out", str(out)]
+    assert main([*nav, "--aids", "zupt"]) == 0
+    assert {"nav_sigma.csv", "innovations.csv", "updates.png"} <= {f.name for f in out.iterdir()}
+    assert main(nav) == 0
+    assert {f.name for f in out.iterdir()} == left
+
+
 def test_a_log_specs_vehicle_table_sets_the_aids_as_imu_json_does(static_trial, tmp_path, capsys):
     """A foreign log had no way to give the NHC's point or the aids' settings: the NHC held
     the IMU's own point with AidConfig's defaults. ``[vehicle]`` takes imu.json's vehicle
