@@ -223,6 +223,14 @@ def validate_time(
     if not (0 < tol < 0.5):  # at 0.5 an interval could be m or m + 1 of them
         raise LogError(f"{source}: rate_tol = {tol!r}: expected a fraction in (0, 0.5)")
     dt = 1.0 / rate_hz if rate_hz is not None else float(np.median(d))
+    typical = float(np.median(d))
+    if uniform and rate_hz is not None and abs(typical - dt) > tol * dt:
+        # Most intervals off the stated rate: the rate is wrong (or the stamps' unit), not
+        # the log; the interval-by-interval message would call it a gap or samples dropped.
+        raise LogError(
+            f"{source}: rate_hz = {rate_hz:g}: expected the log's rate, {1.0 / typical:.6g} Hz "
+            f"from its median interval {typical:.6g} s (or the stamps in another unit)"
+        )
     m, whole = _whole_intervals(d, dt, tol)
     k = np.flatnonzero(~whole | ((m > 1) & ((m - 1) * dt > max_gap_s * (1 + 1e-9))))
     if uniform and len(k):

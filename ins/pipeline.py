@@ -33,6 +33,9 @@ from ins.errors import NavigationDiverged
 from ins.imu_model import ImuErrorModel
 
 Array = NDArray[np.float64]
+#: The fewest samples a static alignment and calibration window may hold (the warm-up fit's
+#: four parameters' worth).
+MIN_STATIC_SAMPLES = 4
 
 
 def require_finite(
@@ -393,6 +396,15 @@ def navigate(
     t_first = float(t[0]) if kind == "point" else float(t[0] - 1.0 / rate_hz)
     static_s = 0.0 if options.align_given else max(options.align_s, options.calibrate_s)
     t_start = t_first + static_s
+    held = int(np.count_nonzero(t <= t_start + 1e-9))
+    if static_s > 0 and held < MIN_STATIC_SAMPLES:
+        # Else the calibration's "warm-up fit: 1 samples" (a log in ms read as s: 0.02 Hz).
+        raise ValueError(
+            f"the static window ({static_s:g} s: align {options.align_s:g} s, calibrate "
+            f"{options.calibrate_s:g} s) holds {held} sample{'s' if held != 1 else ''} at the "
+            f"log's {rate_hz:.6g} Hz: expected at least {MIN_STATIC_SAMPLES} "
+            + ("(the stamps in another unit than s?)" if rate_hz < 1.0 else "(a longer window)")
+        )
     if t.size < 2 or t[-1] <= t_start + 1e-9:
         raise ValueError(
             f"the log ends {t[-1] - t_first if t.size else 0.0:.2f} s after its start, within its "

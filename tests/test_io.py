@@ -171,7 +171,7 @@ def test_unknown_units_kind_and_other_defects(tmp_path, good_rows):
         insio.read_imu_csv(p)
     with pytest.raises(insio.LogError, match="sample kind 'mean'"):
         insio.read_csv_log(p, kind="mean")
-    with pytest.raises(insio.LogError, match="1/rate_hz"):
+    with pytest.raises(insio.LogError, match="rate_hz = 100: expected the log's rate, 20 Hz"):
         insio.read_csv_log(p, kind="point", rate_hz=100.0)
     rows = good_rows.astype(object)
     rows[4, 2] = "abc"
@@ -386,3 +386,15 @@ def test_a_file_that_is_no_npz_archive_is_named_as_such(tmp_path):
     np.savez(tmp_path / "part.npz", t=t, gyro=g, meta=np.array("{}"))
     with pytest.raises(insio.LogError, match=r"part\.npz: missing array 'accel'"):
         insio.read_imu_log(tmp_path / "part.npz")
+
+
+def test_a_stated_rate_that_most_intervals_miss_is_named_as_the_rate(tmp_path, good_rows):
+    """``rate_hz = 100`` on a 20 Hz log was reported at its first interval as '4 samples
+    dropped': a gap, where the stated rate (or the stamps' unit) is what is wrong."""
+    p = _write_csv(tmp_path / "a.csv", HEADER, good_rows)
+    with pytest.raises(insio.LogError, match=r"a\.csv: rate_hz = 100: expected the log's rate, "
+                       r"20 Hz from its median interval 0\.05 s \(or the stamps in another unit\)"):
+        insio.read_csv_log(p, kind="point", rate_hz=100.0)
+    gap = good_rows[np.r_[0:20, 24:50]]  # four samples lost: the rate is right, the log is not
+    with pytest.raises(insio.LogError, match=r"4 samples dropped"):
+        insio.read_csv_log(_write_csv(tmp_path / "g.csv", HEADER, gap), kind="point", rate_hz=20.0)

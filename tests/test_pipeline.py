@@ -581,3 +581,27 @@ def test_navigate_refuses_an_aux_it_would_ignore_or_misread():
     still = OdometerData(t, np.zeros(n), np.full(n, 0.01), (-1.0, 0.0, 0.2))
     run = nav("zupt+odo", {"odometer": still, "record_cov": np.True_})
     assert np.all(np.isfinite(run.solution.lat))
+
+
+def test_a_static_window_of_too_few_samples_is_refused_by_its_rate():
+    """A log stamped in ms read as s (0.02 Hz) ended in the calibration's 'warm-up fit: 1
+    samples: expected at least 4'. Now the window's sample count is named, with the rate."""
+    from ins import pipeline
+
+    n = 400
+    gyro, accel = np.zeros((n, 3)), np.tile([0.0, 0.0, -9.8], (n, 1))
+    init = pipeline.InitialConditions(lat=0.65, lon=2.2, alt=50.0, yaw=0.0)
+    options = pipeline.parse_options(align="static:15", calibrate="static:15", aids="none",
+                                      vertical="damped", yaw="known")  # fmt: skip
+    t_ms = 50.0 * np.arange(1, n + 1)  # ms, as s
+    with pytest.raises(ValueError, match=r"the static window \(15 s: align 15 s, calibrate 15 s\)"
+                       r" holds 1 sample at the log's 0\.02 Hz: expected at least 4 \(the stamps "
+                       r"in another unit than s\?\)"):
+        pipeline.navigate(t_ms, gyro, accel, kind="point", rate_hz=0.02, init=init,
+                          error_model=_small_model(), options=options)  # fmt: skip
+    short = pipeline.parse_options(align="static:0.1", calibrate="none", aids="none",
+                                   vertical="damped", yaw="known")  # fmt: skip
+    with pytest.raises(ValueError, match=r"holds 3 samples at the log's 20 Hz: expected at least "
+                       r"4 \(a longer window\)"):
+        pipeline.navigate(t_ms / 1000.0, gyro, accel, kind="point", rate_hz=20.0, init=init,
+                          error_model=_small_model(), options=short)  # fmt: skip
