@@ -374,9 +374,14 @@ def _warn_alignment(command: str, metrics: dict[str, Any], remedy: str) -> None:
     a = metrics.get("alignment") or {}
     if a.get("usable", True):
         return
+    method = a.get("method", "?")
+    tail = (  # a known heading's yaw is given: what is off is the window, or a unit
+        "the solution says little about the IMU" if method == "known_heading"
+        else f"its yaw is a guess; give a known yaw ({remedy})"
+    )  # fmt: skip
     sys.stderr.write(
-        f"insbench {command}: warning: the {a.get('method', '?')} alignment is unusable "
-        f"({a.get('reason', '')}): its yaw is a guess; give a known yaw ({remedy})\n"
+        f"insbench {command}: warning: the {method} alignment is unusable "
+        f"({a.get('reason', '')}): {tail}\n"
     )
 
 

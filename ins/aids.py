@@ -1172,10 +1172,15 @@ def run(
     if alignment is not None and not alignment.usable:
         # A linearised filter does not survive an attitude this far off (measured: the paper
         # IMU's gyrocompass yaw sigma is 11215 deg, and the run goes to NaN within seconds).
+        remedy = (  # a known heading's yaw is given: the window or a unit is off
+            "expected a log that starts at rest, in the units its reader was told"
+            if alignment.method == "known_heading"
+            else "give a known initial yaw (insbench nav --init-yaw-deg, scenario nav.yaw = "
+            '"heading") or use aids = none'
+        )
         raise ValueError(
             f"aids = {options.aids!r}: the {alignment.method} alignment is unusable "
-            f"({alignment.reason}); give a known initial yaw (insbench nav --init-yaw-deg, "
-            "scenario nav.yaw = \"heading\") or use aids = none"
+            f"({alignment.reason}); {remedy}"
         )
     if alignment is not None:
         rpy_sigma = alignment.sigma_rpy

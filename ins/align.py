@@ -28,6 +28,11 @@ Array = NDArray[np.float64]
 
 #: Default limit on the predicted yaw sigma above which gyrocompassing is declared unusable.
 MAX_SIGMA_YAW = np.deg2rad(20.0)
+#: A standing vehicle's own mean rotation over a static window that the static check allows
+#: beyond the Earth rate and the gyro's errors, rad/s (0.01 deg/s): a car settles on its
+#: springs (an error-free gyro read 0.0045 deg/s over the bench car's first 15 s, the
+#: Earth rate there being 0.0042).
+STANDING_RATE = np.deg2rad(0.01)
 
 
 @dataclass(frozen=True)
@@ -167,24 +172,33 @@ def _static_check(
     """Return "" if the window means look static, else the reason (gross motion only).
 
     ``|mean f|`` must match gravity within 5 sigma + 2 % and ``|mean omega|`` must not
-    exceed the Earth rate by more than 5 sigma; a horizontal acceleration ``a`` changes
-    ``|f|`` only by ``a^2 / 2g``, so this is a sanity check, not a motion detector.
+    exceed the Earth rate by more than 5 sigma + :data:`STANDING_RATE`; a horizontal
+    acceleration ``a`` changes ``|f|`` only by ``a^2 / 2g``, so this is a sanity check, not a
+    motion detector.
     """
     g = float(earth.gravity(lat, alt))
     fn = float(np.linalg.norm(f_mean))
     tol_f = 5.0 * float(np.linalg.norm(sa)) + 0.02 * g
     if abs(fn - g) > tol_f:
+        # A log's unit read as another's leaves a static mean off by exactly that factor.
+        unit = ""
+        if abs(fn * earth.G0 - g) <= tol_f:
+            unit = " or the accelerometer in g, read as m/s^2?"
+        elif abs(fn / earth.G0 - g) <= tol_f:
+            unit = " or the accelerometer in m/s^2, read as g?"
         return (
             f"mean specific force {fn:.4f} m/s^2 differs from gravity {g:.4f} m/s^2"
-            f" by more than {tol_f:.3g}: not static?"
+            f" by more than {tol_f:.3g}: not static{unit or '?'}"
         )
     if w_mean is not None:
         wn = float(np.linalg.norm(w_mean))
-        tol_w = earth.RATE + 5.0 * float(np.linalg.norm(sg))
+        tol_w = earth.RATE + 5.0 * float(np.linalg.norm(sg)) + STANDING_RATE
         if wn > tol_w:
+            unit = " or the gyro in deg/s, read as rad/s?" if np.deg2rad(wn) <= tol_w else "?"
             return (
-                f"mean rate {np.rad2deg(wn):.4g} deg/s exceeds Earth rate + 5 sigma"
-                f" ({np.rad2deg(tol_w):.3g} deg/s): not static?"
+                f"mean rate {np.rad2deg(wn):.4g} deg/s exceeds Earth rate + 5 sigma +"
+                f" {np.rad2deg(STANDING_RATE):g} deg/s ({np.rad2deg(tol_w):.3g} deg/s): not"
+                f" static{unit}"
             )
     return ""
 
@@ -244,21 +258,25 @@ def align_known_heading(
     error_model: ImuErrorModel,
     rate_hz: float,
     alt: float = 0.0,
+    gyro: ArrayLike | None = None,
 ) -> Alignment:
     """Level on a static window ``accel`` (n, 3) and take the yaw (rad) given with ``sigma_yaw``.
 
     For example the surveyed direction of the first leg, when gyrocompassing is unusable.
+    With the window's ``gyro`` (n, 3), its mean rate is checked too, as gyrocompassing
+    checks it (a gyro in deg/s read as rad/s navigated 4770 m off on a static log).
     """
     if not (np.isfinite(yaw) and sigma_yaw >= 0):
         raise ValueError(
             f"known heading: yaw = {yaw}, sigma_yaw = {sigma_yaw}: expected finite, sigma >= 0"
         )
-    _, a_arr, dur = _window(None, accel, rate_hz)
+    g_arr, a_arr, dur = _window(gyro, accel, rate_hz)
     f_mean = a_arr.mean(axis=0)
     roll, pitch = level(f_mean)
     s_r, s_p, _ = _predicted_sigmas(np.array([roll, pitch, yaw]), lat, alt, error_model, dur)
-    _, sa = window_sigmas(error_model, dur, np.zeros(3), f_mean)
-    reason = _static_check(f_mean, None, lat, alt, np.zeros(3), sa)
+    sg, sa = window_sigmas(error_model, dur, np.zeros(3), f_mean)
+    w_mean = None if g_arr is None else g_arr.mean(axis=0)
+    reason = _static_check(f_mean, w_mean, lat, alt, sg, sa)
     yaw = float(attitude.wrap_angle(yaw))
     return Alignment(
         float(roll),

@@ -434,6 +434,7 @@ def navigate(
                 error_model=error_model,
                 rate_hz=rate_hz,
                 alt=init.alt,
+                gyro=gyro[w],
             )
         else:
             alignment = align_mod.coarse_align(

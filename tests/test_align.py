@@ -126,3 +126,28 @@ def test_moving_window_is_not_usable():
         align.coarse_align(g[:, :2], f, LAT, error_model=TACTICAL, rate_hz=RATE_HZ)
     with pytest.raises(ValueError, match="finite"):
         align.coarse_align(g * np.nan, f, LAT, error_model=TACTICAL, rate_hz=RATE_HZ)
+
+
+def test_a_unit_read_as_another_is_named_and_a_known_heading_checks_the_gyro():
+    """A static log's mean off by a unit's factor says so: accelerometer g read as m/s^2
+    (|f| = 1.0), a gyro's deg/s read as rad/s. With a known heading the gyro went unchecked
+    (such a log navigated 4770 m off on `static-60` without a word); given, it is checked
+    as gyrocompassing checks it. A static window in the right units stays usable."""
+    rpy = np.array([0.01, 0.02, 1.0])
+    g, f = _noisy(rpy, PAPER, int(15 * RATE_HZ), seed=6)
+
+    def known(gyro, accel):
+        return align.align_known_heading(accel, 1.0, 0.02, LAT, error_model=PAPER,
+                                         rate_hz=RATE_HZ, alt=ALT, gyro=gyro)  # fmt: skip
+
+    assert known(g, f).usable and known(None, f).usable
+    a = known(g, f / earth.G0)
+    assert not a.usable and a.reason.endswith("static or the accelerometer in g, read as m/s^2?")
+    a = known(g, f * earth.G0)
+    assert not a.usable and a.reason.endswith("static or the accelerometer in m/s^2, read as g?")
+    bias = np.deg2rad([0.5, 0.2, 0.25])  # the paper gyros' rest output, deg/s read as rad/s
+    a = known(np.rad2deg(g + bias), f)
+    assert not a.usable and a.reason.endswith("not static or the gyro in deg/s, read as rad/s?")
+    assert known(None, f).usable  # without the gyro, as before
+    spin = align.coarse_align(g + [0.0, 0.0, 10.0], f, LAT, error_model=PAPER, rate_hz=RATE_HZ)
+    assert not spin.usable and spin.reason.endswith("not static?")  # no unit fits 10 rad/s

@@ -229,6 +229,33 @@ def test_nav_without_heading_gyrocompasses_and_reports_it_unusable(
     assert "gyrocompass alignment is unusable" in warn[0] and "--init-yaw-deg" in warn[0]
 
 
+def test_a_gyro_in_deg_s_read_as_rad_s_is_named_under_a_known_heading(
+    static_trial, tmp_path, capsys
+):
+    """Under ``--init-yaw-deg`` the gyro was not checked: a log in deg/s read as rad/s
+    navigated 4770 m off without a word. Now its alignment is unusable, naming the unit; the
+    warning and the aided error no longer advise the known yaw that was given."""
+    tab = np.loadtxt(static_trial / "imu.csv", delimiter=",", skiprows=1)
+    tab[:, 1:4] = np.rad2deg(tab[:, 1:4])
+    np.savetxt(tmp_path / "log.csv", tab, delimiter=",", comments="", fmt="%.9g",
+               header="t,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z")  # fmt: skip
+    (tmp_path / "spec.toml").write_text(
+        'sample_kind = "point"\nerror_model = "paper"\n'
+        "[site]\nlat_deg = 37.2833\nlon_deg = 127.0443\nalt_m = 50.0\n"
+    )
+    args = ["nav", str(tmp_path / "log.csv"), "--log-spec", str(tmp_path / "spec.toml"),
+            "--init-yaw-deg", "0"]  # fmt: skip
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    (warn,) = [x for x in capsys.readouterr().err.splitlines() if "warning" in x]
+    assert "known_heading alignment is unusable" in warn
+    assert warn.endswith("not static or the gyro in deg/s, read as rad/s?): the solution says "
+                         "little about the IMU")  # fmt: skip
+    assert main([*args, "--aids", "zupt", "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert "read as rad/s?); expected a log that starts at rest, in the units its reader was " \
+        "told" in err and "--init-yaw-deg" not in err
+
+
 def test_aided_nav_after_unusable_gyrocompass_is_refused(static_trial, tmp_path, capsys):
     # Gyrocompassing the paper's gyros gives a yaw sigma of thousands of degrees: an aided
     # (linearised) filter started there goes to NaN. The CLI refuses, naming the way out.
