@@ -222,8 +222,8 @@ def validate_time(
         raise LogError(f"{source}: max_gap_s = {max_gap_s!r}: expected a number >= 0 (s)")
     if not (0 < tol < 0.5):  # at 0.5 an interval could be m or m + 1 of them
         raise LogError(f"{source}: rate_tol = {tol!r}: expected a fraction in (0, 0.5)")
-    dt = 1.0 / rate_hz if rate_hz is not None else float(np.median(d))
     typical = float(np.median(d))
+    dt = 1.0 / rate_hz if rate_hz is not None else typical
     if uniform and rate_hz is not None and abs(typical - dt) > tol * dt:
         # Most intervals off the stated rate: the rate is wrong (or the stamps' unit), not
         # the log; the interval-by-interval message would call it a gap or samples dropped.
